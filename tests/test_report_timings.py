@@ -58,3 +58,20 @@ def test_report_ends_with_the_timings() -> None:
     md = render({"seconds": 3.0, "timings": {"here": {"bump runs": 1.5}}})
     assert md.rstrip().endswith("- time here: bump runs 1.5 s")
     assert "time here" not in render({"seconds": 3.0})
+
+
+def test_spans_place_sections_and_tasks_on_one_time_line() -> None:
+    c = Clock()
+    with c.section("first"):
+        time.sleep(0.05)
+    with TaskPool(1) as pool:
+        pool.submit(Task("after", time.sleep, (0.1,), after=()))
+        pool.result("after")
+        spans = pool.spans(c.origin)
+    with c.section("first"):  # a second block of the same name extends its span
+        pass
+    a, b = c.spans["first"]
+    s, e = spans["after"]
+    assert 0.0 <= a < 0.05 <= b
+    assert s >= 0.05 and e - s >= 0.1  # the task started after the first block ended
+    assert b >= e  # the second block of "first" ran after the task

@@ -341,6 +341,7 @@ def _compute_all(
             search_data = _search_data(pool, names)
         workers = pool.seconds()
         workers_cpu = pool.cpu_seconds()
+        spans = pool.spans(clock.origin)
     with clock.section("tables, baselines and notes"):
         road = bl.ISO_ROAD
         data: dict[str, Any] = {
@@ -378,6 +379,11 @@ def _compute_all(
         "workers": workers,
         "here_cpu": clock.cpu,
         "workers_cpu": workers_cpu,
+        # start and end of every section here and every worker task, seconds into the run
+        "timeline": {
+            k: [round(a, 3), round(b, 3)]
+            for k, (a, b) in sorted({**clock.spans, **spans}.items(), key=lambda kv: kv[1])
+        },
     }
     return data, files
 

@@ -87,6 +87,9 @@ class TaskOutcome:
     cpu_seconds
         CPU time (user + system) the task's process spent on it (0.0 when unknown: a
         timeout, a crash); on a loaded machine the figure that says what the work costs.
+    started
+        When the task started (``time.perf_counter()`` of the pool's process; 0.0 when
+        unknown): with ``seconds``, where it sat in the run (``TaskPool.spans``).
 
     Examples
     --------
@@ -100,6 +103,7 @@ class TaskOutcome:
     message: str = ""
     seconds: float = 0.0
     cpu_seconds: float = 0.0
+    started: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -239,6 +243,25 @@ class TaskPool:
         """
         return {name: out.cpu_seconds for name, out in self._done.items()}
 
+    def spans(self, origin: float) -> dict[str, tuple[float, float]]:
+        """Start and end of every task finished so far, in seconds after ``origin`` (a
+        ``time.perf_counter()`` of this process), by name.
+
+        Examples
+        --------
+        >>> t0 = time.perf_counter()
+        >>> with TaskPool(1) as pool:
+        ...     pool.submit(Task("t", abs, (-2,)))
+        ...     _ = pool.result("t")
+        ...     a, b = pool.spans(t0)["t"]
+        >>> 0.0 <= a <= b
+        True
+        """
+        return {
+            name: (out.started - origin, out.started - origin + out.seconds)
+            for name, out in self._done.items()
+        }
+
     def result(self, name: str) -> TaskOutcome:
         """Wait for the task ``name`` and return its outcome.
 
@@ -272,7 +295,7 @@ class TaskPool:
             t0 = time.perf_counter()
             status, value, message, cpu = _call(task)
             self._done[task.name] = TaskOutcome(
-                task.name, status, value, message, time.perf_counter() - t0, cpu
+                task.name, status, value, message, time.perf_counter() - t0, cpu, t0
             )
             return
         ctx = mp.get_context("fork")
@@ -287,7 +310,7 @@ class TaskPool:
     ) -> None:
         r = self._running.pop(name)
         self._done[name] = TaskOutcome(
-            name, status, value, message, time.perf_counter() - r.start, cpu
+            name, status, value, message, time.perf_counter() - r.start, cpu, r.start
         )
         if r.proc.is_alive() and status == "timeout":
             r.proc.terminate()

@@ -33,6 +33,10 @@ class Clock:
         self.parts: dict[str, float] = {}
         #: CPU time (user + system) of this process in each section, by name
         self.cpu: dict[str, float] = {}
+        #: ``time.perf_counter()`` when the clock was made: the origin of ``spans``
+        self.origin = time.perf_counter()
+        #: each section's first start and last end, in seconds after ``origin``
+        self.spans: dict[str, tuple[float, float]] = {}
 
     @contextmanager
     def section(self, name: str) -> Iterator[None]:
@@ -41,8 +45,11 @@ class Clock:
         try:
             yield
         finally:
-            self.parts[name] = self.parts.get(name, 0.0) + time.perf_counter() - t0
+            t1 = time.perf_counter()
+            self.parts[name] = self.parts.get(name, 0.0) + t1 - t0
             self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - c0
+            first = self.spans.get(name, (t0 - self.origin, 0.0))[0]
+            self.spans[name] = (first, t1 - self.origin)
 
 
 def timing_lines(timings: dict[str, Any]) -> list[str]:
