@@ -19,10 +19,10 @@ from typing import Any
 import numpy as np
 
 from bondpbc.ph.closed_loop import ClosedLoop
-from bondpbc.report.runs import SPEEDS, BumpRun
+from bondpbc.report.runs import N_OUT, SPEEDS, T_END, BumpRun, bump_input
 from bondpbc.sim import SimResult, simulate
 from bondpbc.sim.compile import model_of
-from bondpbc.sim.metrics import suspension_metrics
+from bondpbc.sim.metrics import suspension_metrics, suspension_metrics_batch
 from bondpbc.sim.roads import ISO8608Road
 
 __all__ = [
@@ -45,6 +45,8 @@ ISO_ROAD: Mapping[str, Any] = {
     "seeds": tuple(range(8608, 8616)),
     "dx": 0.1,  # m: profile step, below the Nyquist step 1/(2 * 2.83) of the ISO band
 }
+#: output samples of each ISO road run (every 2.5 ms: two per profile step)
+ISO_N_OUT = 2001
 
 
 def max_real_eigenvalue(loop: ClosedLoop) -> float:
@@ -175,19 +177,31 @@ def iso_rows(by_name: Mapping[str, ClosedLoop]) -> dict[str, Any]:
     """
     seeds = tuple(ISO_ROAD["seeds"])
     roads = iso_roads()
-    te = np.linspace(0.0, ISO_ROAD["duration"], 2001)
+    t_end = float(ISO_ROAD["duration"])
+    te = np.linspace(0.0, t_end, ISO_N_OUT)
     rows: dict[str, Any] = {}
     for name, loop in by_name.items():
         per: list[dict[str, Any]] = []
         status = "success"
-        for road in roads:
-            r = simulate(loop, (0.0, ISO_ROAD["duration"]), inputs={"vin": road}, t_eval=te)
-            if not r.status.success:
-                status = r.status.reason
-            per.append(
-                {"peak_sprung_velocity": r.peak("p_s") / loop.plant.params["M"]}
-                | ride_metrics(r, loop)
+        if model_of(loop).affine:
+            # every controller here is linear: all roads in one exact batch, Wk in the loop
+            (runs,) = suspension_metrics_batch(
+                [loop], [{"vin": r} for r in roads], t_end, t_end / (ISO_N_OUT - 1)
             )
+            for met in runs:
+                d = met.as_dict()
+                if not all(np.isfinite(v) for v in d.values()):
+                    status = "non-finite trajectory"
+                per.append({"peak_sprung_velocity": met.peak_velocity} | d)
+        else:
+            for road in roads:
+                r = simulate(loop, (0.0, t_end), inputs={"vin": road}, t_eval=te)
+                if not r.status.success:
+                    status = r.status.reason
+                per.append(
+                    {"peak_sprung_velocity": r.peak("p_s") / loop.plant.params["M"]}
+                    | ride_metrics(r, loop)
+                )
         row: dict[str, Any] = {
             "status": status,
             "seeds": len(seeds),
@@ -241,9 +255,20 @@ def baseline_metrics(
     """
     key = iso_key()
     out: dict[str, Any] = {}
+    dt = T_END / (N_OUT - 1)  # the bump runs' output grid
     for s, by_name in loops.items():
+        ride: dict[str, list[dict[str, Any]]] = {}
+        for name, loop in by_name.items():
+            if model_of(loop).affine:
+                # exact, Wk filter in the loop (see suspension_metrics_batch): both bumps
+                (mets,) = suspension_metrics_batch(
+                    [loop], [{"vin": bump_input(s, v)} for v in SPEEDS], T_END, dt
+                )
+                ride[name] = [m.as_dict() for m in mets]
+            else:
+                ride[name] = [ride_metrics(bumps[s, name, v].result, loop) for v in SPEEDS]
         entry: dict[str, Any] = {}
-        for v in SPEEDS:
+        for i, v in enumerate(SPEEDS):
             rows = {}
             for name, loop in by_name.items():
                 b = bumps[s, name, v]
@@ -252,7 +277,7 @@ def baseline_metrics(
                     "peak_sprung_velocity": b.peak_velocity,
                     "peak_tyre_force": b.peak_tyre_force,
                     "peak_actuator_velocity": b.peak_actuator,
-                    **ride_metrics(b.result, loop),
+                    **ride[name][i],
                 }
             entry[f"bump_v{v}"] = rows
         if iso is not None and s in iso:

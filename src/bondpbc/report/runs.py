@@ -30,6 +30,7 @@ __all__ = [
     "SPEEDS",
     "BumpRun",
     "TractionRun",
+    "bump_input",
     "bump_runs",
     "settling_time",
     "traction_runs",
@@ -71,7 +72,15 @@ class BumpRun:
     peak_actuator: float
 
 
-def _bump(which: str, speed: float) -> HalfSineBump:
+def bump_input(which: str, speed: float) -> HalfSineBump:
+    """The set's half-sine bump (5.11) crossed at ``speed`` [m/s] (the road input ``vin``).
+
+    Examples
+    --------
+    >>> b = bump_input("appendix", 10)
+    >>> b.speed
+    10.0
+    """
     ps = suspension.PARAMETER_SETS[which]
     return HalfSineBump(height=ps.h, length=ps.d, speed=float(speed))
 
@@ -86,7 +95,7 @@ def run_bump(loop: ClosedLoop, which: str, controller: str, speed: float) -> Bum
     0.682228
     """
     te = np.linspace(0.0, T_END, N_OUT)
-    res = simulate(loop, (0.0, T_END), inputs={"vin": _bump(which, speed)}, t_eval=te)
+    res = simulate(loop, (0.0, T_END), inputs={"vin": bump_input(which, speed)}, t_eval=te)
     pv = loop.plant.params
     return BumpRun(
         set_key=which,

@@ -20,11 +20,33 @@ import math
 
 import numpy as np
 
-__all__ = ["weighted_rms", "wk_filter", "wk_magnitude", "wk_transfer"]
+__all__ = ["weighted_rms", "wk_filter", "wk_magnitude", "wk_sections", "wk_transfer"]
 
 F1, F2, F3, F4, F5, F6 = 0.4, 100.0, 12.5, 12.5, 2.37, 3.35
 Q1 = Q2 = 1.0 / math.sqrt(2.0)
 Q4, Q5, Q6 = 0.63, 0.91, 0.91
+
+
+def wk_sections() -> tuple[tuple[np.ndarray, np.ndarray], ...]:
+    """The four second-order factors ``(num, den)`` of Wk: high-pass, low-pass,
+    acceleration-velocity transition, upward step (their product is :func:`wk_transfer`).
+
+    Each factor is well scaled on its own; a cascade of their state spaces realises Wk
+    without the badly conditioned eighth-order companion form.
+
+    Examples
+    --------
+    >>> [len(a) - 1 for _, a in wk_sections()]
+    [2, 2, 2, 2]
+    """
+    w1, w2, w3, w4, w5, w6 = (2 * math.pi * f for f in (F1, F2, F3, F4, F5, F6))
+    hp = (np.array([1.0, 0.0, 0.0]), np.array([1.0, w1 / Q1, w1**2]))
+    lp = (np.array([w2**2]), np.array([1.0, w2 / Q2, w2**2]))
+    # transition: (1 + s/w3) / (1 + s/(Q4 w4) + s^2/w4^2)
+    tr = (np.array([1.0 / w3, 1.0]) * w4**2, np.array([1.0, w4 / Q4, w4**2]))
+    # upward step: (s^2 + w5 s/Q5 + w5^2)/(s^2 + w6 s/Q6 + w6^2) (gain w5^2/w6^2 -> 1)
+    st = (np.array([1.0, w5 / Q5, w5**2]), np.array([1.0, w6 / Q6, w6**2]))
+    return hp, lp, tr, st
 
 
 def wk_transfer() -> tuple[np.ndarray, np.ndarray]:
@@ -36,15 +58,8 @@ def wk_transfer() -> tuple[np.ndarray, np.ndarray]:
     >>> len(den) - 1   # order of the weighting filter
     8
     """
-    w1, w2, w3, w4, w5, w6 = (2 * math.pi * f for f in (F1, F2, F3, F4, F5, F6))
-    hp = (np.array([1.0, 0.0, 0.0]), np.array([1.0, w1 / Q1, w1**2]))
-    lp = (np.array([w2**2]), np.array([1.0, w2 / Q2, w2**2]))
-    # transition: (1 + s/w3) / (1 + s/(Q4 w4) + s^2/w4^2)
-    tr = (np.array([1.0 / w3, 1.0]) * w4**2, np.array([1.0, w4 / Q4, w4**2]))
-    # upward step: (s^2 + w5 s/Q5 + w5^2)/(s^2 + w6 s/Q6 + w6^2) (gain w5^2/w6^2 -> 1)
-    st = (np.array([1.0, w5 / Q5, w5**2]), np.array([1.0, w6 / Q6, w6**2]))
     num, den = np.array([1.0]), np.array([1.0])
-    for b, a in (hp, lp, tr, st):
+    for b, a in wk_sections():
         num = np.polymul(num, b)
         den = np.polymul(den, a)
     return num, den

@@ -25,6 +25,8 @@ Examples
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -37,7 +39,14 @@ from bondpbc.sim.compile import model_of
 from bondpbc.sim.iso2631 import weighted_rms
 from bondpbc.sim.result import SimResult
 
-__all__ = ["SuspensionMetrics", "TractionMetrics", "suspension_metrics", "traction_metrics"]
+__all__ = [
+    "SuspensionMetrics",
+    "TractionMetrics",
+    "suspension_metrics",
+    "suspension_metrics_batch",
+    "traction_metrics",
+    "wk_cascade",
+]
 
 GRAVITY = 9.81
 
@@ -168,6 +177,194 @@ def suspension_metrics(
         rms_actuator_power=_rms(t, power),
         peak_actuator_power=float(np.abs(power).max()) if len(power) else 0.0,
     )
+
+
+@functools.lru_cache(maxsize=1)
+def wk_cascade() -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """A well-scaled state space ``(Af, Bf, Cf, Df)`` of ISO 2631-1 Wk (8 states).
+
+    The cascade of the four second-order factors of
+    :func:`bondpbc.sim.iso2631.wk_sections`, each in controllable form with its second
+    state scaled by ``sqrt(a2)`` (entries of the order of the section's corner frequency),
+    instead of the badly conditioned eighth-order companion form.  Read-only (cached).
+
+    Examples
+    --------
+    >>> from bondpbc.sim.iso2631 import wk_magnitude
+    >>> Af, Bf, Cf, Df = wk_cascade()
+    >>> s = 2j * np.pi * 6.3
+    >>> g = Cf @ np.linalg.solve(s * np.eye(8) - Af, Bf) + Df
+    >>> bool(abs(abs(g) - wk_magnitude(np.array([6.3]))[0]) < 1e-12)
+    True
+    """
+    from bondpbc.sim.iso2631 import wk_sections
+
+    A = np.zeros((0, 0))
+    B = np.zeros(0)
+    C = np.zeros(0)
+    D = 1.0
+    for num, den in wk_sections():
+        b = np.concatenate([np.zeros(3 - len(num)), num]) / den[0]
+        a1, a2 = den[1] / den[0], den[2] / den[0]
+        w = float(np.sqrt(a2))
+        As = np.array([[-a1, -w], [w, 0.0]])
+        Bs = np.array([1.0, 0.0])
+        Cs = np.array([b[1] - b[0] * a1, (b[2] - b[0] * a2) / w])
+        n = len(B)
+        # this section's input is the previous output C x + D u
+        A = np.block([[A, np.zeros((n, 2))], [np.outer(Bs, C), As]])
+        B = np.concatenate([B, Bs * D])
+        C = np.concatenate([b[0] * C, Cs])
+        D = float(b[0] * D)
+    for arr in (A, B, C):
+        arr.flags.writeable = False
+    return A, B, C, D
+
+
+def _with_wk(lp: Any, acc: str, name: str) -> Any:
+    """``lp`` with the Wk filter of its output ``acc`` as extra states and output ``name``."""
+    from bondpbc.sim.batch_loop import LinearLoop
+
+    Af, Bf, Cf, Df = wk_cascade()
+    i = lp.output_names.index(acc)
+    ca, da, ya = lp.C[i], lp.D[i], float(lp.y0[i])
+    n, nf = lp.n, len(Bf)
+    A = np.block([[lp.A, np.zeros((n, nf))], [np.outer(Bf, ca), Af]])
+    E = np.vstack([lp.E, np.outer(Bf, da)])
+    C = np.vstack([np.hstack([lp.C, np.zeros((lp.k, nf))]), np.concatenate([Df * ca, Cf])[None, :]])
+    D = np.vstack([lp.D, Df * da[None, :]])
+    return LinearLoop(
+        A=A,
+        E=E,
+        C=C,
+        D=D,
+        output_names=(*lp.output_names, name),
+        state_names=(*lp.state_names, *(f"wk{j}" for j in range(nf))),
+        disturbance_names=lp.disturbance_names,
+        c=np.concatenate([lp.c, Bf * ya]),
+        y0=np.concatenate([lp.y0, [Df * ya]]),
+        x0=np.concatenate([lp.x0, np.zeros(nf)]),
+        name=lp.name,
+    )
+
+
+def suspension_metrics_batch(
+    loops: Sequence[ClosedLoop],
+    scenarios: Sequence[Any],
+    t_end: float,
+    dt: float,
+    *,
+    control: str = "Vc",
+) -> tuple[tuple[SuspensionMetrics, ...], ...]:
+    """:class:`SuspensionMetrics` of every linear quarter-car loop on every scenario.
+
+    One exact batch run per loop (:func:`bondpbc.sim.batch.simulate_batch`, output grid
+    ``dt`` on ``[0, t_end]``) with the ISO 2631-1 Wk filter (:func:`wk_cascade`) as extra
+    states of the loop, driven by the body acceleration: the weighted acceleration is
+    exact at every output time, where :func:`suspension_metrics` filters the *sampled*
+    acceleration with a first-order hold (exact only for a piecewise-linear signal; on
+    an ISO 8608 road, whose velocity steps every profile sample, that hold is 0.2 %
+    low at 400 samples/s, measured against the filtered acceleration on a 10x finer
+    grid).  Peaks (velocity, acceleration, travel, tyre load, control) are those of the
+    continuous exact trajectory, RMS values the trapezoid over the output grid as in
+    :func:`suspension_metrics`, the actuator power ``u y`` its samples.
+
+    Parameters
+    ----------
+    loops
+        Affine closed loops of a quarter car (states ``p_s, q_s, q_t``, params
+        ``M, m, kt``).
+    scenarios
+        Signals of the one disturbance, or mappings disturbance name -> Signal (as
+        :func:`bondpbc.sim.batch.simulate_batch`).
+    t_end, dt
+        Runs cover ``[0, t_end]`` with outputs every ``dt``.
+    control
+        Name of the actuator input.
+
+    Returns
+    -------
+    tuple of tuple of SuspensionMetrics
+        ``[loop][scenario]``.
+
+    Raises
+    ------
+    SimulationError
+        A loop that is not affine, or without the quarter car's states.
+
+    Examples
+    --------
+    >>> from bondpbc.cases import suspension
+    >>> from bondpbc.sim import HalfSineBump
+    >>> loop = suspension.passive_loop("appendix")
+    >>> (m,), = suspension_metrics_batch([loop], [HalfSineBump(0.05, 1.0, 2.0)], 10.0, 0.005)
+    >>> round(m.peak_velocity, 3)
+    0.682
+    """
+    from bondpbc.sim.batch import simulate_batch
+    from bondpbc.sim.batch_loop import LinearLoop
+    from bondpbc.symbols import sym
+
+    out = []
+    for loop in loops:
+        need = {"p_s", "q_s", "q_t"}
+        have = {s.name for s in loop.plant.states}
+        if not need <= have:
+            raise SimulationError(
+                f"closed loop '{loop.name}': suspension metrics need states {sorted(need)}, "
+                f"it has {sorted(have)}"
+            )
+        P = _params(loop, None)
+        M, m, kt = P["M"], P["m"], P["kt"]
+        outputs: dict[str, Any] = {"v": sym("p_s") / sym("M"), "q_s": "q_s", "q_t": "q_t"}
+        names = [u.name for u in loop.plant.inputs]
+        has_control = control in names
+        if has_control:
+            outputs["y_control"] = loop.plant.output()[names.index(control)]
+        lp = LinearLoop.from_closed_loop(loop, outputs, rates={"a": sym("p_s") / sym("M")})
+        if has_control and control not in lp.output_names:
+            raise SimulationError(
+                f"closed loop '{loop.name}': '{control}' is not one of its controls "
+                f"{[u for u in lp.output_names if u not in outputs]}; give control="
+            )
+        lpw = _with_wk(lp, "a", "a_w")
+        peaks = ["v", "a", "q_s", "q_t", *([control] if has_control else [])]
+        res = simulate_batch(lpw, scenarios, t_end, dt, peak_outputs=peaks, keep="outputs")
+        assert res.y is not None  # keep="outputs"
+        t = res.t
+        col = {nm: i for i, nm in enumerate(res.output_names)}
+        static = (M + m) * GRAVITY
+        row = []
+        for j in range(res.y.shape[1]):
+            Y = res.y[0, j]
+            pk = res.peak[0, j]
+            acc, q_s, tyre = Y[:, col["a"]], Y[:, col["q_s"]], kt * Y[:, col["q_t"]]
+            if has_control:
+                uc = Y[:, col[control]]
+                power = uc * Y[:, col["y_control"]]
+            else:
+                uc = power = np.zeros_like(t)
+            row.append(
+                SuspensionMetrics(
+                    peak_velocity=float(pk[col["v"]]),
+                    rms_velocity=_rms(t, Y[:, col["v"]]),
+                    peak_acceleration=float(pk[col["a"]]),
+                    rms_acceleration=_rms(t, acc),
+                    wk_rms_acceleration=_rms(t, Y[:, col["a_w"]]),
+                    rms_travel=_rms(t, q_s),
+                    peak_travel=float(pk[col["q_s"]]),
+                    rms_tyre_load=_rms(t, tyre),
+                    peak_tyre_load=float(pk[col["q_t"]]) * kt,
+                    tyre_load_fraction_rms=_rms(t, tyre) / static,
+                    tyre_load_fraction_peak=float(pk[col["q_t"]]) * kt / static,
+                    rms_control=_rms(t, uc),
+                    peak_control=float(pk[col[control]]) if has_control else 0.0,
+                    rms_actuator_power=_rms(t, power),
+                    peak_actuator_power=float(np.abs(power).max()),
+                )
+            )
+        out.append(tuple(row))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
