@@ -230,17 +230,20 @@ def test_iso_rows_are_means_over_the_seeds() -> None:
     from bondpbc.cases import suspension
     from bondpbc.report.baselines import ISO_ROAD, iso_rows
     from bondpbc.sim import simulate
-    from bondpbc.sim.metrics import suspension_metrics
+    from bondpbc.sim.metrics import suspension_metrics, suspension_metrics_batch
     from bondpbc.sim.roads import ISO8608Road
 
     loop = suspension.passive_loop("appendix")
     row = iso_rows({"passive": loop})["passive"]
-    wk = []
+    wk, rv = [], []
     for s in ISO_ROAD["seeds"]:
         road = ISO8608Road("C", 20.0, 100.0, seed=s, dx=ISO_ROAD["dx"])
         r = simulate(loop, (0.0, 5.0), inputs={"vin": road}, t_eval=np.linspace(0, 5, 2001))
-        wk.append(suspension_metrics(r, loop).as_dict()["wk_rms_acceleration"])
+        rv.append(suspension_metrics(r, loop).rms_velocity)
+        # Wk exact in the loop (the rows' method; tests/test_iso_batch.py checks it)
+        wk.append(suspension_metrics_batch([loop], [road], 5.0, 0.0025)[0][0].wk_rms_acceleration)
     assert row["seeds"] == len(wk) >= 8
+    assert row["rms_velocity"] == pytest.approx(np.mean(rv), rel=1e-9)
     assert row["wk_rms_acceleration"] == pytest.approx(np.mean(wk), rel=1e-12)
     assert row["wk_rms_acceleration_min"] == pytest.approx(min(wk), rel=1e-12)
     assert row["wk_rms_acceleration_max"] == pytest.approx(max(wk), rel=1e-12)
