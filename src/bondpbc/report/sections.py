@@ -183,6 +183,9 @@ def cross_check(bumps: dict[tuple[str, str, int], runs.BumpRun]) -> dict[str, An
     t_bump = ps.d / 2.0
 
     def f(t: float, x: np.ndarray) -> np.ndarray:
+        tt = t - bump.start
+        if tt < 0.0 or tt > bump.duration:  # off the bump vin = 0 (bump.value's own test):
+            return A @ x + c  # the same numbers without its numpy call (95 % of the calls)
         return A @ x + B[:, 0] * float(bump.value(t)) + c
 
     x0 = np.zeros(A.shape[0])
