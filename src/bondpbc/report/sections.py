@@ -22,7 +22,13 @@ from bondpbc.report import runs
 from bondpbc.report.claims import pi_breakaway
 from bondpbc.report.designs import DesignOutcome
 from bondpbc.report.tables import verdict
-from bondpbc.sim.plausibility import Limits, check_plausibility
+from bondpbc.sim.plausibility import (
+    Limits,
+    Plausibility,
+    check_plausibility,
+    compare_modes,
+    modes,
+)
 
 __all__ = [
     "LIMITS",
@@ -246,22 +252,26 @@ def units_check(outcomes: list[DesignOutcome]) -> list[str]:
 def plausibility(
     loops: dict[str, dict[str, ClosedLoop]], bumps: dict[tuple[str, str, int], runs.BumpRun]
 ) -> tuple[dict[str, Any], list[str]]:
-    """Plausibility of every bump run, modes of every controller beside the free plant's."""
+    """Plausibility of every bump run, modes of every controller beside the free plant's.
+
+    The free plant's modes are computed once per parameter set (``check_plausibility``
+    with ``plant=`` would recompute them per controller; the pairs are the same
+    ``compare_modes`` of the same modes).
+    """
     out: dict[str, Any] = {}
     summary: list[str] = []
     for s, by_name in loops.items():
-        free = by_name["passive"]
+        passive = by_name["passive"]
+        free = modes(passive)
         entry: dict[str, Any] = {}
         for name, loop in by_name.items():
-            pairs: list[dict[str, Any]] = []
+            own = free if loop is passive else modes(loop)
+            pairs = Plausibility((), compare_modes(free, own, LIMITS)).as_dict()["modes"]
             rs: dict[str, Any] = {}
             for v in runs.SPEEDS:
-                first = v == runs.SPEEDS[0]
                 res = bumps[s, name, v].result
-                chk = check_plausibility(res, loop, LIMITS, plant=free if first else None)
+                chk = check_plausibility(res, loop, LIMITS)
                 d = chk.as_dict()
-                if first:
-                    pairs = d["modes"]
                 rs[f"v{v}"] = {"flags": d["flags"]}
                 for f in chk.problems():
                     summary.append(f"{s}, {name}, v = {v} m/s: {f.name}: {f.detail}.")
