@@ -26,7 +26,8 @@ Examples
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -258,7 +259,8 @@ def suspension_metrics_batch(
 ) -> tuple[tuple[SuspensionMetrics, ...], ...]:
     """:class:`SuspensionMetrics` of every linear quarter-car loop on every scenario.
 
-    One exact batch run per loop (:func:`bondpbc.sim.batch.simulate_batch`, output grid
+    One exact batch run per loop (the method of :func:`bondpbc.sim.batch.simulate_batch`
+    on the exact solver's compiled code, ``bondpbc.sim._exact_batch``; output grid
     ``dt`` on ``[0, t_end]``) with the ISO 2631-1 Wk filter (:func:`wk_cascade`) as extra
     states of the loop, driven by the body acceleration: the weighted acceleration is
     exact at every output time, where :func:`suspension_metrics` filters the *sampled*
@@ -301,10 +303,16 @@ def suspension_metrics_batch(
     >>> round(m.peak_velocity, 3)
     0.682
     """
-    from bondpbc.sim.batch import simulate_batch
+    from bondpbc.sim._exact_batch import exact_outputs
     from bondpbc.sim.batch_loop import LinearLoop
     from bondpbc.symbols import sym
 
+    t_end, dt = float(t_end), float(dt)
+    if not (math.isfinite(t_end) and t_end > 0 and math.isfinite(dt) and 0 < dt <= t_end):
+        raise SimulationError(
+            f"t_end = {t_end}, dt = {dt}: give a positive end time and a step no longer"
+        )
+    t = np.linspace(0.0, t_end, round(t_end / dt) + 1)
     out = []
     for loop in loops:
         need = {"p_s", "q_s", "q_t"}
@@ -328,16 +336,17 @@ def suspension_metrics_batch(
                 f"{[u for u in lp.output_names if u not in outputs]}; give control="
             )
         lpw = _with_wk(lp, "a", "a_w")
+        col = {nm: i for i, nm in enumerate(lpw.output_names)}
         peaks = ["v", "a", "q_s", "q_t", *([control] if has_control else [])]
-        res = simulate_batch(lpw, scenarios, t_end, dt, peak_outputs=peaks, keep="outputs")
-        assert res.y is not None  # keep="outputs"
-        t = res.t
-        col = {nm: i for i, nm in enumerate(res.output_names)}
+        scs = [
+            dict(sc) if isinstance(sc, Mapping) else dict.fromkeys(lpw.disturbance_names, sc)
+            for sc in scenarios
+        ]
+        Ys, pks = exact_outputs(lpw, scs, t, [col[p] for p in peaks])
         static = (M + m) * GRAVITY
         row = []
-        for j in range(res.y.shape[1]):
-            Y = res.y[0, j]
-            pk = res.peak[0, j]
+        for Y, pkv in zip(Ys, pks, strict=True):
+            pk = dict(zip(peaks, pkv, strict=True))
             acc, q_s, tyre = Y[:, col["a"]], Y[:, col["q_s"]], kt * Y[:, col["q_t"]]
             if has_control:
                 uc = Y[:, col[control]]
@@ -346,19 +355,19 @@ def suspension_metrics_batch(
                 uc = power = np.zeros_like(t)
             row.append(
                 SuspensionMetrics(
-                    peak_velocity=float(pk[col["v"]]),
+                    peak_velocity=float(pk["v"]),
                     rms_velocity=_rms(t, Y[:, col["v"]]),
-                    peak_acceleration=float(pk[col["a"]]),
+                    peak_acceleration=float(pk["a"]),
                     rms_acceleration=_rms(t, acc),
                     wk_rms_acceleration=_rms(t, Y[:, col["a_w"]]),
                     rms_travel=_rms(t, q_s),
-                    peak_travel=float(pk[col["q_s"]]),
+                    peak_travel=float(pk["q_s"]),
                     rms_tyre_load=_rms(t, tyre),
-                    peak_tyre_load=float(pk[col["q_t"]]) * kt,
+                    peak_tyre_load=float(pk["q_t"]) * kt,
                     tyre_load_fraction_rms=_rms(t, tyre) / static,
-                    tyre_load_fraction_peak=float(pk[col["q_t"]]) * kt / static,
+                    tyre_load_fraction_peak=float(pk["q_t"]) * kt / static,
                     rms_control=_rms(t, uc),
-                    peak_control=float(pk[col[control]]) if has_control else 0.0,
+                    peak_control=float(pk[control]) if has_control else 0.0,
                     rms_actuator_power=_rms(t, power),
                     peak_actuator_power=float(np.abs(power).max()),
                 )
