@@ -149,3 +149,20 @@ def test_a_loop_without_the_quarter_car_states_is_refused() -> None:
     loop = ClosedLoop(ms, {}, {}, name="spring")
     with pytest.raises(SimulationError, match=r"'spring'.*p_s"):
         suspension_metrics_batch([loop], [runs.bump_input("appendix", 2)], 1.0, 0.01)
+
+
+def test_exact_outputs_equal_simulate_batch_on_roads_and_bumps() -> None:
+    from bondpbc.sim._exact_batch import exact_outputs
+    from bondpbc.sim.batch import LinearLoop, simulate_batch
+
+    loop = suspension.baselines("table51")["skyhook"]
+    lp = LinearLoop.from_closed_loop(
+        loop, {"v": sym("p_s") / sym("M"), "q_t": "q_t"}, rates={"a": sym("p_s") / sym("M")}
+    )
+    scs = [bl.iso_roads()[1], bl.iso_roads()[5], runs.bump_input("table51", 10)]
+    ref = simulate_batch(lp, scs, 2.0, 0.0025, keep="outputs")
+    Y, pk = exact_outputs(lp, [{"vin": s} for s in scs], ref.t, range(lp.k))
+    assert ref.y is not None
+    scale = np.abs(ref.y).max(axis=(0, 1, 2))
+    assert np.all(np.abs(Y - ref.y[0]).max(axis=(0, 1)) <= 1e-12 * scale)
+    assert np.allclose(pk, ref.peak[0], rtol=1e-12, atol=0)
