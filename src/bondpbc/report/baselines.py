@@ -165,7 +165,10 @@ def iso_rows(by_name: Mapping[str, ClosedLoop]) -> dict[str, Any]:
     """Every controller on every seeded ISO 8608 road of :data:`ISO_ROAD`.
 
     Each metric is the mean over the seeds; ``wk_rms_acceleration_min`` / ``_max`` give
-    its spread, ``status`` the worst run's, ``seeds`` how many roads.
+    its spread, ``status`` the worst run's, ``seeds`` how many roads.  An affine loop
+    runs all its roads in one exact batch with the Wk filter in the loop
+    (:func:`bondpbc.sim.metrics.suspension_metrics_batch`); any other loop is simulated
+    road by road (:func:`bondpbc.simulate`, Wk by a first-order hold on the samples).
 
     Examples
     --------
@@ -238,6 +241,10 @@ def baseline_metrics(
     iso: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Per parameter set and road: every controller's peaks and ride metrics.
+
+    The ride metrics of an affine loop on the bumps come from one exact batch with the
+    Wk filter in the loop (:func:`bondpbc.sim.metrics.suspension_metrics_batch`, the
+    bump runs' output grid); the peaks of the bump rows are the bump runs' own.
 
     Parameters
     ----------

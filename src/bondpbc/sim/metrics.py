@@ -265,9 +265,9 @@ def suspension_metrics_batch(
     states of the loop, driven by the body acceleration: the weighted acceleration is
     exact at every output time, where :func:`suspension_metrics` filters the *sampled*
     acceleration with a first-order hold (exact only for a piecewise-linear signal; on
-    an ISO 8608 road, whose velocity steps every profile sample, that hold is 0.2 %
-    low at 400 samples/s, measured against the filtered acceleration on a 10x finer
-    grid).  Peaks (velocity, acceleration, travel, tyre load, control) are those of the
+    an ISO 8608 road, whose velocity steps every profile sample, that hold is 0.1-0.3 %
+    low at 400 samples/s, measured against a 20x finer grid in tests/test_iso_batch.py).
+    Peaks (velocity, acceleration, travel, tyre load, control) are those of the
     continuous exact trajectory, RMS values the trapezoid over the output grid as in
     :func:`suspension_metrics`, the actuator power ``u y`` its samples.
 
