@@ -20,15 +20,17 @@ False
 from __future__ import annotations
 
 import random
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import sympy as sp
 
+from bondpbc.bondgraph.graph import BondGraph
 from bondpbc.errors import BondPBCError
 from bondpbc.expr import as_sympy
 from bondpbc.ph.system import PHSystem
 
-__all__ = ["POINTS", "PRIME", "linear_matching_obstruction"]
+__all__ = ["POINTS", "PRIME", "edits_obstruction", "linear_matching_obstruction"]
 
 #: random parameter points at which the test decides (exact ranks at each)
 POINTS = 2
@@ -102,8 +104,21 @@ def _sub(a: Frac, b: Frac) -> Frac:
 
 def _rank(rows: Frac) -> int:
     """Exact rank over the integers modulo ``PRIME`` (Gaussian elimination)."""
-    m = [list(r) for r in rows]
-    rank, cols = 0, len(m[0]) if m else 0
+    return _ranks(rows, None)[0]
+
+
+def _ranks(rows: Frac, rhs: list[int] | None) -> tuple[int, int]:
+    """Exact ranks of ``rows`` and of ``[rows | rhs]`` modulo ``PRIME``, one elimination.
+
+    Pivots are taken in the columns of ``rows`` only; the augmented rank is one more
+    where a row left without a pivot has a nonzero right-hand side.
+    """
+    m = (
+        [list(r) for r in rows]
+        if rhs is None
+        else [[*r, b] for r, b in zip(rows, rhs, strict=True)]
+    )
+    rank, cols = 0, len(rows[0]) if rows else 0
     for c in range(cols):
         piv = next((i for i in range(rank, len(m)) if m[i][c]), None)
         if piv is None:
@@ -116,7 +131,96 @@ def _rank(rows: Frac) -> int:
                 f = m[i][c] * inv % PRIME
                 m[i] = [(x - f * y) % PRIME for x, y in zip(m[i], p, strict=True)]
         rank += 1
-    return rank
+    if rhs is None:
+        return rank, rank
+    return rank, rank + int(any(m[i][cols] for i in range(rank, len(m))))
+
+
+#: the verdict of a route that cannot decide (the caller takes the symbolic route)
+_UNDECIDED = "undecided"
+#: one point's residues: g_perp, J, R, Q, h0, Jd, Rd
+Point = tuple[Frac, Frac, Frac, Frac, Frac, Frac, Frac]
+
+
+def _decide(
+    params: list[sp.Symbol],
+    evaluate: Callable[[dict[sp.Symbol, sp.Rational]], Point | None],
+    n: int,
+    seed: int,
+) -> str | None:
+    """The rank test at ``POINTS`` random points drawn over ``params`` (``evaluate``: the
+    matrices' residues at a point, ``None`` at a pole); ``_UNDECIDED`` if every point
+    tried for one of them was a pole."""
+    pairs = [(i, j) for i in range(n) for j in range(i, n)]
+    rng = random.Random(seed)
+    raised: list[tuple[int, int]] = []
+    rows: Frac = []
+    for _ in range(POINTS):
+        for _attempt in range(5):  # values first, then exact rational arithmetic
+            at = {p: sp.Rational(rng.randint(11, 997), rng.randint(11, 997)) for p in params}
+            num = evaluate(at)
+            if num is not None:
+                break
+        else:
+            return _UNDECIDED  # a pole at every point tried, or non-rational entries
+        gp, Jn, Rn, Qn, hn, Jdn, Rdn = num
+        Kn = _mul(gp, _sub(Jdn, Rdn))
+        Fn = _mul(gp, _sub(_sub(Jdn, Jn), _sub(Rdn, Rn)))
+        Sn, cn = _mul(Fn, Qn), _mul(Fn, hn)
+        rows, rhs = [], []
+        zero = 0
+        for r in range(len(Kn)):  # K S = F Q: unknowns S[i, j], i <= j
+            for col in range(n):
+                row = [zero] * (len(pairs) + n)
+                for u, (i, j) in enumerate(pairs):
+                    if j == col:
+                        row[u] = (row[u] + Kn[r][i]) % PRIME
+                    if i == col and i != j:
+                        row[u] = (row[u] + Kn[r][j]) % PRIME
+                rows.append(row)
+                rhs.append(Sn[r][col])
+        for r in range(len(Kn)):  # K c = F h0
+            rows.append([zero] * len(pairs) + list(Kn[r]))
+            rhs.append(cn[r][0])
+        rank, aug = _ranks(rows, rhs)
+        if aug == rank:
+            return None
+        raised.append((rank, aug))
+    rank, aug = raised[0]
+    return (
+        "the matching rows are incompatible for any parameter values: no Ha solves "
+        "g_perp (Jd - Rd) dHa = g_perp (Ja - Ra) dH (linear plant: a solution exists iff a "
+        f"quadratic one does; the {len(rows)} linear equations in the Hessian and gradient "
+        f"of Ha have rank {rank}, {aug} with the forcing, exactly at {POINTS} random "
+        "parameter points); choose other edits"
+    )
+
+
+def _plant_at(
+    plant: PHSystem, data: tuple[sp.Matrix, ...], at: Mapping[sp.Symbol, sp.Rational]
+) -> list[Frac] | None:
+    """The plant's data at ``at`` modulo ``PRIME`` (cached: every edit set of a plant
+    draws the same points)."""
+    syms = _DATA_SYMBOLS.get(id(plant))
+    if syms is None or syms[0] is not plant:
+        syms = (plant, sorted(set().union(*(m.free_symbols for m in data)), key=str))
+        _DATA_SYMBOLS[id(plant)] = syms
+    key = (id(plant), tuple(at.get(s) for s in syms[1]))
+    got = _AT.get(key)
+    if got is not None and got[0] is plant:
+        return got[1]
+    num = [_modp(m, at) for m in data]
+    out = None if any(v is None for v in num) else [v for v in num if v is not None]
+    if len(_AT) > 256:
+        _AT.clear()
+    _AT[key] = (plant, out)
+    return out
+
+
+#: id(plant) -> (plant, the symbols of its data for the linear test)
+_DATA_SYMBOLS: dict[int, tuple[PHSystem, list[sp.Symbol]]] = {}
+#: (id(plant), point) -> (plant, its data modulo PRIME at the point)
+_AT: dict[tuple[int, tuple[Any, ...]], tuple[PHSystem, list[Frac] | None]] = {}
 
 
 def linear_matching_obstruction(
@@ -153,49 +257,100 @@ def linear_matching_obstruction(
         return None
     if any(e.free_symbols & xs for e in [*Jd, *Rd]):
         return None
-    mats = (*data, Jd, Rd)
-    params = sorted(set().union(*(m.free_symbols for m in mats)) - xs, key=str)
-    pairs = [(i, j) for i in range(n) for j in range(i, n)]
-    rng = random.Random(seed)
-    raised: list[tuple[int, int]] = []
-    rows: Frac = []
-    for _ in range(POINTS):
-        for _attempt in range(5):  # values first, then exact rational arithmetic
-            at = {p: sp.Rational(rng.randint(11, 997), rng.randint(11, 997)) for p in params}
-            num = [_modp(m, at) for m in mats]
-            if all(v is not None for v in num):
-                break
-        else:
-            return None  # a pole at every point tried, or non-rational entries
-        gp, Jn, Rn, Qn, hn, Jdn, Rdn = (v for v in num if v is not None)
-        Kn = _mul(gp, _sub(Jdn, Rdn))
-        Fn = _mul(gp, _sub(_sub(Jdn, Jn), _sub(Rdn, Rn)))
-        Sn, cn = _mul(Fn, Qn), _mul(Fn, hn)
-        rows, rhs = [], []
-        zero = 0
-        for r in range(len(Kn)):  # K S = F Q: unknowns S[i, j], i <= j
-            for col in range(n):
-                row = [zero] * (len(pairs) + n)
-                for u, (i, j) in enumerate(pairs):
-                    if j == col:
-                        row[u] = (row[u] + Kn[r][i]) % PRIME
-                    if i == col and i != j:
-                        row[u] = (row[u] + Kn[r][j]) % PRIME
-                rows.append(row)
-                rhs.append(Sn[r][col])
-        for r in range(len(Kn)):  # K c = F h0
-            rows.append([zero] * len(pairs) + list(Kn[r]))
-            rhs.append(cn[r][0])
-        rank = _rank(rows)
-        aug = _rank([[*row, b] for row, b in zip(rows, rhs, strict=True)])
-        if aug == rank:
+    params = sorted(set().union(*(m.free_symbols for m in (*data, Jd, Rd))) - xs, key=str)
+
+    def evaluate(at: dict[sp.Symbol, sp.Rational]) -> Point | None:
+        base = _plant_at(plant, data, at)
+        jd, rd = _modp(Jd, at), _modp(Rd, at)
+        if base is None or jd is None or rd is None:
             return None
-        raised.append((rank, aug))
-    rank, aug = raised[0]
-    return (
-        "the matching rows are incompatible for any parameter values: no Ha solves "
-        "g_perp (Jd - Rd) dHa = g_perp (Ja - Ra) dH (linear plant: a solution exists iff a "
-        f"quadratic one does; the {len(rows)} linear equations in the Hessian and gradient "
-        f"of Ha have rank {rank}, {aug} with the forcing, exactly at {POINTS} random "
-        "parameter points); choose other edits"
-    )
+        gp, J, R, Q, h0 = base
+        return gp, J, R, Q, h0, jd, rd
+
+    verdict = _decide(params, evaluate, n, seed)
+    return None if verdict == _UNDECIDED else verdict
+
+
+def edits_obstruction(
+    plant: PHSystem,
+    graph: BondGraph,
+    edits: Sequence[Any],
+    params: Mapping[str, float] | None = None,
+    seed: int = 0,
+) -> str | None:
+    """:func:`linear_matching_obstruction` of an edited bond graph, without symbolic ``to_ph``.
+
+    The verdict of ``linear_matching_obstruction(plant, Jd, Rd)`` with ``Jd``, ``Rd`` the
+    edited graph's (``bondpbc.designs.edits.edited_matrices``), but ``Jd``, ``Rd`` are
+    derived *at each random point* (the edited graph's junction structure evaluated in
+    residues modulo ``PRIME`` with every parameter at its rational value) instead of
+    symbolically and then evaluated: exact all the same.  The rare structure the point
+    route cannot vouch for (a law of the states, a pole or a singular algebraic loop at
+    every point tried) is decided by the symbolic route.
+
+    Parameters
+    ----------
+    plant
+        ``to_ph`` of the unedited graph (with the same parameters).
+    graph
+        The unedited bond graph.
+    edits
+        :class:`~bondpbc.designs.edits.Couple` / :class:`~bondpbc.designs.edits.AddDamping`.
+    params
+        Values of the edits' new parameters (merged into ``graph``'s).
+    seed
+        The random points' seed.
+
+    Returns
+    -------
+    str or None
+        Why no ``Ha`` exists for any parameter values; ``None`` when one may exist or the
+        test does not apply (an edit the graph refuses included: the engine then says why).
+
+    Examples
+    --------
+    >>> from bondpbc.bondgraph import load_model
+    >>> from bondpbc.designs.edits import AddDamping, Couple
+    >>> from bondpbc.ph import to_ph
+    >>> g = load_model("quarter_car")
+    >>> edits_obstruction(to_ph(g), g, [AddDamping("1_s", "r1")], {"r1": 100.0})[:26]
+    'the matching rows are inco'
+    >>> edits_obstruction(to_ph(g), g, [Couple("1_rel", "0_s", "a1")], {"a1": 0.003}) is None
+    True
+    """
+    from bondpbc.designs.edits import apply_edits, edited_matrices
+    from bondpbc.ph._at_point import point_structure
+
+    data = _plant_data(plant)
+    if data is None:
+        return None
+    base = graph.with_params(**dict(params)) if params else graph
+    try:
+        ps = point_structure(apply_edits(base, edits, check=False))
+    except BondPBCError:
+        ps = None  # the symbolic route raises the same and says None
+    if ps is not None and set(ps.states) == set(plant.state_names):
+        names = ps.states
+        perm = [names.index(x) for x in plant.state_names]
+        xs = set(plant.states)
+        syms = set().union(*(m.free_symbols for m in data), ps.symbols)
+        params_ = sorted(syms - xs, key=str)
+
+        def evaluate(at: dict[sp.Symbol, sp.Rational]) -> Point | None:
+            got = _plant_at(plant, data, at)
+            jr = ps.jr(at, PRIME)
+            if got is None or jr is None:
+                return None
+            gp, J, R, Q, h0 = got
+            Jd = [[jr.J[i][j] for j in perm] for i in perm]
+            Rd = [[jr.R[i][j] for j in perm] for i in perm]
+            return gp, J, R, Q, h0, Jd, Rd
+
+        verdict = _decide(params_, evaluate, plant.n, seed)
+        if verdict != _UNDECIDED:
+            return verdict
+    try:  # the symbolic route (to_ph of the edited graph)
+        _, Jd, Rd = edited_matrices(base, edits, plant=plant)
+    except BondPBCError:
+        return None
+    return linear_matching_obstruction(plant, Jd, Rd, seed)

@@ -50,7 +50,7 @@ import sympy as sp
 from bondpbc._fork import available_cpus, fresh_tqdm_locks
 from bondpbc.errors import BondPBCError
 from bondpbc.ph.system import PHSystem
-from bondpbc.search.linear_test import linear_matching_obstruction
+from bondpbc.search.linear_test import edits_obstruction
 
 __all__ = [
     "DerivedStructure",
@@ -206,7 +206,7 @@ def _derive_one(
 ) -> DerivedStructure:
     """Derive one structure (module level: runs in a forked worker too)."""
     from bondpbc.designs import DesignSpec, IDAEdits, Quadratic, design
-    from bondpbc.designs.edits import edited_matrices
+    from bondpbc.ph import to_ph
     from bondpbc.search.families import EngineFamily
 
     label = " + ".join(str(e) for e in edits)
@@ -217,9 +217,10 @@ def _derive_one(
     def failed(reason: str, how: str) -> DerivedStructure:
         return DerivedStructure(label, edits, theta, plant_params, None, reason, how)
 
-    try:
-        base, Jd, Rd = edited_matrices(graph, edits, dict(nominal), plant)
-        reason = linear_matching_obstruction(base, Jd, Rd)
+    try:  # Jd, Rd at the test's random points, not symbolically (symbolic where undecided)
+        if plant is None:
+            plant = to_ph(graph)
+        reason = edits_obstruction(plant, graph, edits, dict(nominal))
     except BondPBCError:  # the engine says what is wrong, naming the edit
         reason = None
     if reason is not None:
