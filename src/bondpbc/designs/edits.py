@@ -266,6 +266,22 @@ def _same_states(edited: PHSystem, plant: PHSystem) -> tuple[sp.Matrix, sp.Matri
     return _reorder(edited, plant.state_names)
 
 
+#: expression -> ``sp.simplify`` of it: the entries of ``Ja``, ``Ra`` recur across edit sets
+_SIMPLIFIED: dict[sp.Expr, sp.Expr] = {}
+
+
+def _simplified(e: sp.Expr) -> sp.Expr:
+    """``sp.simplify(e)``, once per distinct entry in this process (zeros as they are)."""
+    if e is sp.S.Zero:
+        return e
+    got = _SIMPLIFIED.get(e)
+    if got is None:
+        if len(_SIMPLIFIED) > 4096:
+            _SIMPLIFIED.clear()
+        got = _SIMPLIFIED[e] = sp.simplify(e)
+    return got
+
+
 def matrices_from_edits(
     graph: BondGraph,
     edits: Sequence[Edit],
@@ -317,8 +333,8 @@ def matrices_from_edits(
         graph=edited_graph,
         Jd=sp.ImmutableMatrix(Jd),
         Rd=sp.ImmutableMatrix(Rd),
-        Ja=sp.ImmutableMatrix((Jd - J).applyfunc(sp.simplify)),
-        Ra=sp.ImmutableMatrix((Rd - R).applyfunc(sp.simplify)),
+        Ja=sp.ImmutableMatrix((Jd - J).applyfunc(_simplified)),
+        Ra=sp.ImmutableMatrix((Rd - R).applyfunc(_simplified)),
         plant=plant,
         edited=edited,
         edits=tuple(edits),

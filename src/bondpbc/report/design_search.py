@@ -246,7 +246,7 @@ def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None)
     Call it before forking one worker per problem: the workers inherit the derived
     structures (problems on the same bond graph with other values share them), so none
     runs sympy for them, and what :func:`bondpbc.search.engine.warm` pays once (road
-    inputs, Wk filter, loaded kernels, the H2 start).  Returns how many structures this
+    inputs, Wk filter, loaded kernels).  Returns how many structures this
     process now holds.  A problem that fails to load is left to its search (which
     reports the error).
 
@@ -270,7 +270,7 @@ def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None)
             for g in p.generators:
                 if g.kind == "edits":
                     edit_structures(p.plant, g, workers or default_workers())
-            warm(p)  # inputs, Wk filter, kernels, the H2 start: inherited by the workers
+            warm(p)  # inputs, Wk filter, kernels: inherited by the workers
         except BondPBCError:
             continue
     return cache_size()

@@ -119,14 +119,17 @@ def _local(ev: Evaluator) -> Callable[[np.ndarray], dict[str, np.ndarray]]:
 
 
 def warm(problem: DesignProblem | str) -> float:
-    """Pay now, once per process, what every search of ``problem`` pays on its first run.
+    """Pay now, once per process, what every search of ``problem``'s plant shares.
 
     The plant's linear data, the scenarios' road inputs and the Wk filter (cached per
     process), the compiled kernels (loaded from numba's cache, or compiled), the thesis's
-    law (derived once), the H2-optimal start of the ``h2_optimal`` generator and the
-    modules the generators import.  A process that forks workers for its searches (the
-    report) calls it first, so that no worker pays it again.  Nothing here changes a
-    result: a warm search gives the bits of a cold one.  Returns the CPU seconds spent.
+    law (derived once) and the modules the generators import.  A process that forks
+    workers for its searches (the report) calls it first, so that no worker pays it
+    again.  What one search alone uses is left to it: the H2-optimal start of the
+    ``h2_optimal`` generator (an LMI and SLSQP for the problem's own parameter set and
+    limits, ``bondpbc.search.generators.h2_bounds_gain``) runs in the worker of its
+    search, beside the other searches, not here before they start.  Nothing here changes
+    a result: a warm search gives the bits of a cold one.  Returns the CPU seconds spent.
 
     Examples
     --------
@@ -144,7 +147,6 @@ def warm(problem: DesignProblem | str) -> float:
 
     from bondpbc.cases.suspension_baselines import h2_comfort_problem
     from bondpbc.designs.h2_problem import output_norms
-    from bondpbc.search.generators import h2_bounds_gain
 
     ev = Evaluator.for_plant(prob.plant, prob.scenarios, prob.dt, _saturation(prob))
     lp = linear_plant(prob.plant)
@@ -153,8 +155,7 @@ def warm(problem: DesignProblem | str) -> float:
     certify(lp, *StateFeedbackFamily(lp).matrices(K))
     kinds = {g.kind for g in prob.generators}
     thesis_family(prob)
-    if "h2_optimal" in kinds:
-        h2_bounds_gain(prob)
+    if "h2_optimal" in kinds:  # its code paths (the start itself: in the search)
         output_norms(h2_comfort_problem(prob.parameter_set), K)
     return time.process_time() - t0
 

@@ -14,11 +14,13 @@ linear plant (constant ``J``, ``R``, ``g``; quadratic ``H``), matching
 ``g_perp (Jd - Rd) dHa = g_perp (Ja - Ra) dH`` has a solution iff it has a quadratic one
 (the Hessian of a solution is constant), i.e. iff a linear system in the entries of a
 symmetric ``S`` and a vector ``c`` is consistent.
-:func:`~bondpbc.search.linear_test.linear_matching_obstruction` tests that consistency
+:func:`~bondpbc.search.linear_test.edits_obstruction` tests that consistency
 exactly at random parameter points (the ranks there are the generic ranks with
-probability 1); only the structures it does not refuse go to the engine.  Independent
-structures are derived in forked worker processes when the caller may have children
-(``workers``).
+probability 1; the edited graph's ``Jd``, ``Rd`` are derived at those points, in residues
+modulo a prime, without symbolic algebra); only the structures it does not refuse go to
+the engine.  The test runs in this process (milliseconds per structure); the engine's
+derivations of independent structures run in forked worker processes when the caller may
+have children (``workers``).
 
 The engine's numeric side checks during a derivation run at the parameter values of the
 first graph that asked for the structure; each numeric instance is certified afresh at
@@ -197,6 +199,67 @@ def cache_size() -> int:
 
 
 # ------------------------------------------------------------------ derivation
+def _names(edits: tuple[Any, ...], graph: Any) -> tuple[str, tuple[str, ...], tuple[str, ...]]:
+    """The label, ``theta``'s names and the plant's parameter names of a structure."""
+    label = " + ".join(str(e) for e in edits)
+    pnames = tuple(str(getattr(e, "modulus", getattr(e, "resistance", ""))) for e in edits)
+    return label, (*pnames, "Kp"), tuple(sorted(graph.params))
+
+
+def _screen_one(
+    graph: Any, edits: tuple[Any, ...], nominal: Mapping[str, float], plant: PHSystem | None
+) -> DerivedStructure | None:
+    """The structure refused by the linear matching test, or ``None`` (the engine decides).
+
+    ``Jd``, ``Rd`` are derived at the test's random points, not symbolically
+    (:func:`~bondpbc.search.linear_test.edits_obstruction`): milliseconds per structure.
+    """
+    from bondpbc.ph import to_ph
+
+    try:
+        if plant is None:
+            plant = to_ph(graph)
+        reason = edits_obstruction(plant, graph, edits, dict(nominal))
+    except BondPBCError:  # the engine says what is wrong, naming the edit
+        reason = None
+    if reason is None:
+        return None
+    label, theta, plant_params = _names(edits, graph)
+    return DerivedStructure(
+        label, edits, theta, plant_params, None, f"DesignError: {reason}", "linear matching test"
+    )
+
+
+def _engine_one(
+    graph: Any, edits: tuple[Any, ...], nominal: Mapping[str, float], target: Mapping[str, float]
+) -> DerivedStructure:
+    """The engine's derivation of one structure (module level: runs in a forked worker too)."""
+    from bondpbc.designs import DesignSpec, IDAEdits, Quadratic, design
+    from bondpbc.search.families import EngineFamily
+
+    label, theta, plant_params = _names(edits, graph)
+
+    def failed(reason: str) -> DerivedStructure:
+        return DerivedStructure(label, edits, theta, plant_params, None, reason, "engine")
+
+    spec = DesignSpec(
+        graph, dict(target), IDAEdits(edits), Quadratic(Kp="Kp"), params=dict(nominal)
+    )
+    try:
+        d = design(spec)
+    except BondPBCError as exc:
+        return failed(f"{type(exc).__name__}: {exc}")
+    mats = EngineFamily.symbolic(d)
+    known = {*plant_params, *theta, *(x.name for x in d.plant.states)}
+    extra = sorted({str(v) for m in mats for v in m.free_symbols} - known)
+    if extra:
+        return failed(
+            f"DesignError: the design uses names {extra} that are neither plant nor design "
+            "parameters; it cannot be evaluated per instance"
+        )
+    return DerivedStructure(label, edits, theta, plant_params, mats, "", "engine")
+
+
 def _derive_one(
     graph: Any,
     edits: tuple[Any, ...],
@@ -204,44 +267,9 @@ def _derive_one(
     target: Mapping[str, float],
     plant: PHSystem | None = None,
 ) -> DerivedStructure:
-    """Derive one structure (module level: runs in a forked worker too)."""
-    from bondpbc.designs import DesignSpec, IDAEdits, Quadratic, design
-    from bondpbc.ph import to_ph
-    from bondpbc.search.families import EngineFamily
-
-    label = " + ".join(str(e) for e in edits)
-    pnames = tuple(str(getattr(e, "modulus", getattr(e, "resistance", ""))) for e in edits)
-    theta = (*pnames, "Kp")
-    plant_params = tuple(sorted(graph.params))
-
-    def failed(reason: str, how: str) -> DerivedStructure:
-        return DerivedStructure(label, edits, theta, plant_params, None, reason, how)
-
-    try:  # Jd, Rd at the test's random points, not symbolically (symbolic where undecided)
-        if plant is None:
-            plant = to_ph(graph)
-        reason = edits_obstruction(plant, graph, edits, dict(nominal))
-    except BondPBCError:  # the engine says what is wrong, naming the edit
-        reason = None
-    if reason is not None:
-        return failed(f"DesignError: {reason}", "linear matching test")
-    spec = DesignSpec(
-        graph, dict(target), IDAEdits(edits), Quadratic(Kp="Kp"), params=dict(nominal)
-    )
-    try:
-        d = design(spec)
-    except BondPBCError as exc:
-        return failed(f"{type(exc).__name__}: {exc}", "engine")
-    mats = EngineFamily.symbolic(d)
-    known = {*plant_params, *theta, *(x.name for x in d.plant.states)}
-    extra = sorted({str(v) for m in mats for v in m.free_symbols} - known)
-    if extra:
-        return failed(
-            f"DesignError: the design uses names {extra} that are neither plant nor design "
-            "parameters; it cannot be evaluated per instance",
-            "engine",
-        )
-    return DerivedStructure(label, edits, theta, plant_params, mats, "", "engine")
+    """Derive one structure: the linear matching test, then the engine if it passes."""
+    refused = _screen_one(graph, edits, nominal, plant)
+    return refused if refused is not None else _engine_one(graph, edits, nominal, target)
 
 
 def design_family(spec: Any, param_names: Sequence[str], origin: str, label: str) -> Any:
@@ -299,7 +327,7 @@ _JOBS: list[tuple[Any, ...]] = []
 
 
 def _worker(i: int) -> DerivedStructure:  # pragma: no cover - child process
-    return _derive_one(*_JOBS[i])
+    return _engine_one(*_JOBS[i])
 
 
 #: the CPUs this process may use (the default number of derivation workers)
@@ -334,7 +362,8 @@ def derive_structures(
         The design target: the states given, the rest solved by the engine (default
         ``{"q_s": 0.0}``, the edits generator's).
     workers
-        Forked processes for the structures not cached yet (1: this process).
+        Forked processes for the engine's derivations of the structures not cached yet
+        and not refused by the linear matching test (1: this process).
 
     Returns
     -------
@@ -366,9 +395,13 @@ def derive_structures(
         if key not in _CACHE and key not in pending:
             if plant is None:
                 plant = to_ph(graph)  # once: every edit set's linear test uses it
-            jobs.append((key, (graph, es, nom, tgt, plant)))
-            pending.add(key)
-    if _may_fork(workers, len(jobs)):
+            refused = _screen_one(graph, es, nom, plant)  # here: milliseconds each
+            if refused is not None:
+                _CACHE[key] = refused
+            else:
+                jobs.append((key, (graph, es, nom, tgt)))
+                pending.add(key)
+    if _may_fork(workers, len(jobs)):  # the engine's derivations: a fork pool
         ctx = mp.get_context("fork")
         _JOBS[:] = [j for _, j in jobs]
         try:
@@ -377,7 +410,7 @@ def derive_structures(
         finally:
             _JOBS.clear()
     else:
-        done = [_derive_one(*j) for _, j in jobs]
+        done = [_engine_one(*j) for _, j in jobs]
     for (key, _), s in zip(jobs, done, strict=True):
         _CACHE[key] = s
     return [_CACHE[k] for k in keys]
