@@ -15,7 +15,7 @@ import bondpbc.designs as designs_pkg
 from bondpbc.bondgraph import load_model
 from bondpbc.search import load_problem
 from bondpbc.search.generators import _edit_sets, _h2_bounds_gain
-from bondpbc.search.structures import clear_cache, derive_structures
+from bondpbc.search.structures import cache_size, clear_cache, derive_structures
 
 NOMINAL = {"a1": 0.1**2.5, "r1": 10**2.5, "Kp": 10.0}
 
@@ -63,3 +63,23 @@ def test_warm_leaves_the_h2_start_to_the_search() -> None:
     before = _h2_bounds_gain.cache_info().currsize
     warm(load_problem("quarter_car_comfort"))
     assert _h2_bounds_gain.cache_info().currsize == before
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_meanwhile_runs_once_and_its_error_keeps_the_derivations(workers: int) -> None:
+    g = load_model("quarter_car")
+    sets = _edit_sets(g, 1)
+    calls: list[int] = []
+    clear_cache()
+    got = derive_structures(g, sets, NOMINAL, workers=workers, meanwhile=lambda: calls.append(1))
+    assert calls == [1] and sum(s.solved for s in got) == 3
+    clear_cache()
+
+    def fails() -> None:
+        raise ValueError("meanwhile failed")
+
+    with pytest.raises(ValueError, match="meanwhile failed"):
+        derive_structures(g, sets, NOMINAL, workers=workers, meanwhile=fails)
+    assert cache_size() == len(sets)  # kept: a second call derives nothing
+    again = derive_structures(g, sets, NOMINAL, workers=workers, meanwhile=lambda: calls.append(2))
+    assert calls == [1, 2] and [s.label for s in again] == [s.label for s in got]

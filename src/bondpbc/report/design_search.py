@@ -258,6 +258,8 @@ def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None)
     >>> prepare([small], workers=1) >= 21
     True
     """
+    from functools import partial
+
     from bondpbc.errors import BondPBCError
     from bondpbc.search.engine import warm
     from bondpbc.search.generators import edit_structures, thesis_family
@@ -267,10 +269,12 @@ def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None)
         try:
             p = load_problem(prob) if isinstance(prob, str) else prob
             thesis_family(p)  # the thesis's law: every search's baseline
-            for g in p.generators:
-                if g.kind == "edits":
-                    edit_structures(p.plant, g, workers or default_workers())
-            warm(p)  # inputs, Wk filter, kernels: inherited by the workers
+            edits = [g for g in p.generators if g.kind == "edits"]
+            for i, g in enumerate(edits):  # warm runs here while forked workers derive
+                later = partial(warm, p) if i == 0 else None  # (called once in every case)
+                edit_structures(p.plant, g, workers or default_workers(), meanwhile=later)
+            if not edits:
+                warm(p)  # inputs, Wk filter, kernels: inherited by the workers
         except BondPBCError:
             continue
     return cache_size()

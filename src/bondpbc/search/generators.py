@@ -252,12 +252,18 @@ def _edit_options(g: GeneratorSpec) -> tuple[list[float], list[float], list[floa
     return mod, res, kp
 
 
-def edit_structures(plant: str, g: GeneratorSpec, workers: int = 1) -> tuple[Any, list[Any]]:
+def edit_structures(
+    plant: str,
+    g: GeneratorSpec,
+    workers: int = 1,
+    meanwhile: Callable[[], object] | None = None,
+) -> tuple[Any, list[Any]]:
     """The bond graph of ``plant`` and the derived structures of an ``edits`` generator.
 
     Every admissible edit set up to ``max_edits``, each derived at most once per process
     (:func:`bondpbc.search.structures.derive_structures`); a second problem on the same
-    bond graph (other values) finds them derived.
+    bond graph (other values) finds them derived.  ``meanwhile``: work of this process
+    to do while forked workers derive (called once in every case).
 
     Examples
     --------
@@ -276,7 +282,7 @@ def edit_structures(plant: str, g: GeneratorSpec, workers: int = 1) -> tuple[Any
     for n in {str(getattr(e, "modulus", getattr(e, "resistance", ""))) for es in sets for e in es}:
         a, b = mod if n.startswith("a") else res
         nominal[n] = math.sqrt(a * b)
-    return graph, derive_structures(graph, sets, nominal, workers=workers)
+    return graph, derive_structures(graph, sets, nominal, workers=workers, meanwhile=meanwhile)
 
 
 def _gen_edits(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> None:

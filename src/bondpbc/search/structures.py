@@ -43,7 +43,7 @@ True
 from __future__ import annotations
 
 import multiprocessing as mp
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -346,6 +346,7 @@ def derive_structures(
     nominal: Mapping[str, float],
     target: Mapping[str, float] | None = None,
     workers: int = 1,
+    meanwhile: Callable[[], object] | None = None,
 ) -> list[DerivedStructure]:
     """Every edit set's structure on ``graph``, each derived at most once per process.
 
@@ -364,6 +365,10 @@ def derive_structures(
     workers
         Forked processes for the engine's derivations of the structures not cached yet
         and not refused by the linear matching test (1: this process).
+    meanwhile
+        Work of this process's own to do while forked workers derive (e.g.
+        :func:`bondpbc.search.engine.warm`), called once in every case (after the
+        derivations when none is forked).
 
     Returns
     -------
@@ -401,16 +406,33 @@ def derive_structures(
             else:
                 jobs.append((key, (graph, es, nom, tgt)))
                 pending.add(key)
+    failed: Exception | None = None  # of ``meanwhile``: raised once the derivations are kept
     if _may_fork(workers, len(jobs)):  # the engine's derivations: a fork pool
         ctx = mp.get_context("fork")
         _JOBS[:] = [j for _, j in jobs]
         try:
             with ctx.Pool(min(workers, len(jobs)), initializer=fresh_tqdm_locks) as pool:
-                done = pool.map(_worker, range(len(jobs)), chunksize=1)
+                running = pool.map_async(_worker, range(len(jobs)), chunksize=1)
+                failed = _call(meanwhile)  # here, while the workers derive
+                done = running.get()
         finally:
             _JOBS.clear()
     else:
         done = [_engine_one(*j) for _, j in jobs]
+        failed = _call(meanwhile)
     for (key, _), s in zip(jobs, done, strict=True):
         _CACHE[key] = s
+    if failed is not None:
+        raise failed
     return [_CACHE[k] for k in keys]
+
+
+def _call(fn: Callable[[], object] | None) -> Exception | None:
+    """Call ``fn`` (if any); the exception it raised, or ``None``."""
+    if fn is None:
+        return None
+    try:
+        fn()
+    except Exception as exc:  # re-raised by the caller after it kept its own results
+        return exc
+    return None
