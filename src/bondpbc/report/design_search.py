@@ -246,9 +246,10 @@ def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None)
     Call it before forking one worker per problem: the workers inherit the derived
     structures (problems on the same bond graph with other values share them), so none
     runs sympy for them, and what :func:`bondpbc.search.engine.warm` pays once (road
-    inputs, Wk filter, loaded kernels).  Returns how many structures this
-    process now holds.  A problem that fails to load is left to its search (which
-    reports the error).
+    inputs, Wk filter, loaded kernels; run here while forked workers derive the
+    structures the linear matching test leaves to the engine).  Returns how many
+    structures this process now holds.  A problem that fails to load is left to its
+    search (which reports the error).
 
     Examples
     --------
