@@ -38,6 +38,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Literal
 
 import sympy as sp
@@ -231,21 +232,38 @@ class EditResult:
     Jd, Rd
         ``J`` and ``R`` of the edited graph, in the plant's state order (sympy).
     Ja, Ra
-        ``Jd - J`` and ``Rd - R``.
+        ``Jd - J`` and ``Rd - R``, each entry simplified (``sp.simplify``), computed on
+        first access (the design engine forms its own ``Jd - J``).
     plant
         The original graph's PH system (with the merged parameters).
     edited
         The edited graph's PH system.
+
+    Examples
+    --------
+    >>> from bondpbc.bondgraph import load_model
+    >>> res = matrices_from_edits(load_model("quarter_car"), [AddDamping("1_s", "c")],
+    ...                           {"c": 1.0})
+    >>> res.Ra[0, 0], res.Ja.is_zero_matrix
+    (c, True)
     """
 
     graph: BondGraph
     Jd: sp.ImmutableMatrix
     Rd: sp.ImmutableMatrix
-    Ja: sp.ImmutableMatrix
-    Ra: sp.ImmutableMatrix
     plant: PHSystem
     edited: PHSystem
     edits: tuple[Edit, ...] = field(default=())
+
+    @cached_property
+    def Ja(self) -> sp.ImmutableMatrix:
+        """``Jd - J``, entries simplified."""
+        return sp.ImmutableMatrix((self.Jd - self.plant.J).applyfunc(_simplified))
+
+    @cached_property
+    def Ra(self) -> sp.ImmutableMatrix:
+        """``Rd - R``, entries simplified."""
+        return sp.ImmutableMatrix((self.Rd - self.plant.R).applyfunc(_simplified))
 
 
 def _reorder(edited: PHSystem, order: Sequence[str]) -> tuple[sp.Matrix, sp.Matrix]:
@@ -328,13 +346,10 @@ def matrices_from_edits(
     edited_graph = apply_edits(base, edits)
     edited = _to_ph(edited_graph)
     Jd, Rd = _same_states(edited, plant)
-    J, R = sp.Matrix(plant.J), sp.Matrix(plant.R)
     return EditResult(
         graph=edited_graph,
         Jd=sp.ImmutableMatrix(Jd),
         Rd=sp.ImmutableMatrix(Rd),
-        Ja=sp.ImmutableMatrix((Jd - J).applyfunc(_simplified)),
-        Ra=sp.ImmutableMatrix((Rd - R).applyfunc(_simplified)),
         plant=plant,
         edited=edited,
         edits=tuple(edits),
