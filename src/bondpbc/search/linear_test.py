@@ -8,6 +8,13 @@ decides that consistency from the ranks of the system with and without its right
 side, computed exactly (integers modulo a 61-bit prime) at random rational parameter
 points: the generic ranks with probability 1 (Schwartz-Zippel).
 
+:func:`edits_obstruction` gives the same verdict for an edited bond graph without its
+symbolic ``to_ph``: the test needs ``Jd``, ``Rd`` only at the random points, so they are
+derived there (``bondpbc.ph._at_point``: the same junction structure, every law at its
+rational value, evaluated in residues modulo the prime); the symbolic route decides
+only where that cannot vouch for ``to_ph``'s values (a law of the states, a pole or a
+singular algebraic loop at every point tried).
+
 Examples
 --------
 >>> from bondpbc.bondgraph import load_model
@@ -204,6 +211,8 @@ def _plant_at(
     syms = _DATA_SYMBOLS.get(id(plant))
     if syms is None or syms[0] is not plant:
         syms = (plant, sorted(set().union(*(m.free_symbols for m in data)), key=str))
+        if len(_DATA_SYMBOLS) > 64:
+            _DATA_SYMBOLS.clear()
         _DATA_SYMBOLS[id(plant)] = syms
     key = (id(plant), tuple(at.get(s) for s in syms[1]))
     got = _AT.get(key)
