@@ -83,3 +83,20 @@ def test_meanwhile_runs_once_and_its_error_keeps_the_derivations(workers: int) -
     assert cache_size() == len(sets)  # kept: a second call derives nothing
     again = derive_structures(g, sets, NOMINAL, workers=workers, meanwhile=lambda: calls.append(2))
     assert calls == [1, 2] and [s.label for s in again] == [s.label for s in got]
+
+
+def test_warm_without_kernels_loads_none() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "from bondpbc.search.engine import warm\n"
+        "from bondpbc.search._qc_lanes import lane_kernel\n"
+        "warm('quarter_car_comfort', kernels=False)\n"
+        "a = len(lane_kernel.signatures)\n"
+        "warm('quarter_car_comfort')\n"
+        "print(a, len(lane_kernel.signatures))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.split() == ["0", "1"]  # loaded only when asked

@@ -239,7 +239,9 @@ def search_all(problems: Sequence[DesignProblem | str]) -> list[dict[str, Any]]:
     return out
 
 
-def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None) -> int:
+def prepare(
+    problems: Sequence[DesignProblem | str], workers: int | None = None, kernels: bool = True
+) -> int:
     """Derive the edit structures of every problem's ``edits`` generators (and the
     thesis's law, every search's baseline), once.
 
@@ -249,7 +251,10 @@ def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None)
     inputs, Wk filter, loaded kernels; run here while forked workers derive the
     structures the linear matching test leaves to the engine).  Returns how many
     structures this process now holds.  A problem that fails to load is left to its
-    search (which reports the error).
+    search (which reports the error).  ``kernels=False``: leave the compiled kernels to
+    the workers (a caller compiling them elsewhere first, as the report's first run,
+    whose search tasks wait for its compile tasks: loading them here would compile them
+    a second time).
 
     Examples
     --------
@@ -272,10 +277,10 @@ def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None)
             thesis_family(p)  # the thesis's law: every search's baseline
             edits = [g for g in p.generators if g.kind == "edits"]
             for i, g in enumerate(edits):  # warm runs here while forked workers derive
-                later = partial(warm, p) if i == 0 else None  # (called once in every case)
+                later = partial(warm, p, kernels) if i == 0 else None  # called once, always
                 edit_structures(p.plant, g, workers or default_workers(), meanwhile=later)
             if not edits:
-                warm(p)  # inputs, Wk filter, kernels: inherited by the workers
+                warm(p, kernels)  # inputs, Wk filter, kernels: inherited by the workers
         except BondPBCError:
             continue
     return cache_size()

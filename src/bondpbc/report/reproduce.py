@@ -188,7 +188,7 @@ def _start_search(
     on the shared machine, measured: fewer runnable processes, a smaller share of it.)"""
     if not search:
         return []
-    prepare(search)
+    prepare(search, kernels=not after)  # kernels being compiled (after): not loaded here
     names = [f"search:{i}" for i in range(len(search))]
     for name, prob in reversed(list(zip(names, search, strict=True))):
         pool.submit(Task(name, search_all, ((prob,),), after=after), first=True)

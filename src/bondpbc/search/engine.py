@@ -118,7 +118,7 @@ def _local(ev: Evaluator) -> Callable[[np.ndarray], dict[str, np.ndarray]]:
     return ev.evaluate
 
 
-def warm(problem: DesignProblem | str) -> float:
+def warm(problem: DesignProblem | str, kernels: bool = True) -> float:
     """Pay now, once per process, what every search of ``problem``'s plant shares.
 
     The plant's linear data, the scenarios' road inputs and the Wk filter (cached per
@@ -128,8 +128,11 @@ def warm(problem: DesignProblem | str) -> float:
     again.  What one search alone uses is left to it: the H2-optimal start of the
     ``h2_optimal`` generator (an LMI and SLSQP for the problem's own parameter set and
     limits, ``bondpbc.search.generators.h2_bounds_gain``) runs in the worker of its
-    search, beside the other searches, not here before they start.  Nothing here changes
-    a result: a warm search gives the bits of a cold one.  Returns the CPU seconds spent.
+    search, beside the other searches, not here before they start.  ``kernels=False``
+    leaves the compiled kernels out (a caller that knows they are not in numba's cache
+    yet and are being compiled elsewhere, as the report's first run: loading them here
+    would compile them a second time).  Nothing here changes a result: a warm search
+    gives the bits of a cold one.  Returns the CPU seconds spent.
 
     Examples
     --------
@@ -151,7 +154,8 @@ def warm(problem: DesignProblem | str) -> float:
     ev = Evaluator.for_plant(prob.plant, prob.scenarios, prob.dt, _saturation(prob))
     lp = linear_plant(prob.plant)
     K = np.zeros((1, lp.A.shape[0]))
-    ev.evaluate(K)
+    if kernels:
+        ev.evaluate(K)  # loads the lane kernel (compiles it if numba's cache lacks it)
     certify(lp, *StateFeedbackFamily(lp).matrices(K))
     kinds = {g.kind for g in prob.generators}
     thesis_family(prob)
