@@ -239,16 +239,22 @@ def search_all(problems: Sequence[DesignProblem | str]) -> list[dict[str, Any]]:
     return out
 
 
-def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None) -> int:
+def prepare(
+    problems: Sequence[DesignProblem | str], workers: int | None = None, kernels: bool = True
+) -> int:
     """Derive the edit structures of every problem's ``edits`` generators (and the
     thesis's law, every search's baseline), once.
 
     Call it before forking one worker per problem: the workers inherit the derived
     structures (problems on the same bond graph with other values share them), so none
     runs sympy for them, and what :func:`bondpbc.search.engine.warm` pays once (road
-    inputs, Wk filter, loaded kernels, the H2 start).  Returns how many structures this
-    process now holds.  A problem that fails to load is left to its search (which
-    reports the error).
+    inputs, Wk filter, loaded kernels; run here while forked workers derive the
+    structures the linear matching test leaves to the engine).  Returns how many
+    structures this process now holds.  A problem that fails to load is left to its
+    search (which reports the error).  ``kernels=False``: leave the compiled kernels to
+    the workers (a caller compiling them elsewhere first, as the report's first run,
+    whose search tasks wait for its compile tasks: loading them here would compile them
+    a second time).
 
     Examples
     --------
@@ -258,6 +264,8 @@ def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None)
     >>> prepare([small], workers=1) >= 21
     True
     """
+    from functools import partial
+
     from bondpbc.errors import BondPBCError
     from bondpbc.search.engine import warm
     from bondpbc.search.generators import edit_structures, thesis_family
@@ -267,10 +275,12 @@ def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None)
         try:
             p = load_problem(prob) if isinstance(prob, str) else prob
             thesis_family(p)  # the thesis's law: every search's baseline
-            for g in p.generators:
-                if g.kind == "edits":
-                    edit_structures(p.plant, g, workers or default_workers())
-            warm(p)  # inputs, Wk filter, kernels, the H2 start: inherited by the workers
+            edits = [g for g in p.generators if g.kind == "edits"]
+            for i, g in enumerate(edits):  # warm runs here while forked workers derive
+                later = partial(warm, p, kernels) if i == 0 else None  # called once, always
+                edit_structures(p.plant, g, workers or default_workers(), meanwhile=later)
+            if not edits:
+                warm(p, kernels)  # inputs, Wk filter, kernels: inherited by the workers
         except BondPBCError:
             continue
     return cache_size()

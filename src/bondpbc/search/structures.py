@@ -14,11 +14,13 @@ linear plant (constant ``J``, ``R``, ``g``; quadratic ``H``), matching
 ``g_perp (Jd - Rd) dHa = g_perp (Ja - Ra) dH`` has a solution iff it has a quadratic one
 (the Hessian of a solution is constant), i.e. iff a linear system in the entries of a
 symmetric ``S`` and a vector ``c`` is consistent.
-:func:`~bondpbc.search.linear_test.linear_matching_obstruction` tests that consistency
+:func:`~bondpbc.search.linear_test.edits_obstruction` tests that consistency
 exactly at random parameter points (the ranks there are the generic ranks with
-probability 1); only the structures it does not refuse go to the engine.  Independent
-structures are derived in forked worker processes when the caller may have children
-(``workers``).
+probability 1; the edited graph's ``Jd``, ``Rd`` are derived at those points, in residues
+modulo a prime, without symbolic algebra); only the structures it does not refuse go to
+the engine.  The test runs in this process (milliseconds per structure); the engine's
+derivations of independent structures run in forked worker processes when the caller may
+have children (``workers``).
 
 The engine's numeric side checks during a derivation run at the parameter values of the
 first graph that asked for the structure; each numeric instance is certified afresh at
@@ -41,7 +43,7 @@ True
 from __future__ import annotations
 
 import multiprocessing as mp
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -50,7 +52,7 @@ import sympy as sp
 from bondpbc._fork import available_cpus, fresh_tqdm_locks
 from bondpbc.errors import BondPBCError
 from bondpbc.ph.system import PHSystem
-from bondpbc.search.linear_test import linear_matching_obstruction
+from bondpbc.search.linear_test import edits_obstruction
 
 __all__ = [
     "DerivedStructure",
@@ -197,6 +199,67 @@ def cache_size() -> int:
 
 
 # ------------------------------------------------------------------ derivation
+def _names(edits: tuple[Any, ...], graph: Any) -> tuple[str, tuple[str, ...], tuple[str, ...]]:
+    """The label, ``theta``'s names and the plant's parameter names of a structure."""
+    label = " + ".join(str(e) for e in edits)
+    pnames = tuple(str(getattr(e, "modulus", getattr(e, "resistance", ""))) for e in edits)
+    return label, (*pnames, "Kp"), tuple(sorted(graph.params))
+
+
+def _screen_one(
+    graph: Any, edits: tuple[Any, ...], nominal: Mapping[str, float], plant: PHSystem | None
+) -> DerivedStructure | None:
+    """The structure refused by the linear matching test, or ``None`` (the engine decides).
+
+    ``Jd``, ``Rd`` are derived at the test's random points, not symbolically
+    (:func:`~bondpbc.search.linear_test.edits_obstruction`): milliseconds per structure.
+    """
+    from bondpbc.ph import to_ph
+
+    try:
+        if plant is None:
+            plant = to_ph(graph)
+        reason = edits_obstruction(plant, graph, edits, dict(nominal))
+    except BondPBCError:  # the engine says what is wrong, naming the edit
+        reason = None
+    if reason is None:
+        return None
+    label, theta, plant_params = _names(edits, graph)
+    return DerivedStructure(
+        label, edits, theta, plant_params, None, f"DesignError: {reason}", "linear matching test"
+    )
+
+
+def _engine_one(
+    graph: Any, edits: tuple[Any, ...], nominal: Mapping[str, float], target: Mapping[str, float]
+) -> DerivedStructure:
+    """The engine's derivation of one structure (module level: runs in a forked worker too)."""
+    from bondpbc.designs import DesignSpec, IDAEdits, Quadratic, design
+    from bondpbc.search.families import EngineFamily
+
+    label, theta, plant_params = _names(edits, graph)
+
+    def failed(reason: str) -> DerivedStructure:
+        return DerivedStructure(label, edits, theta, plant_params, None, reason, "engine")
+
+    spec = DesignSpec(
+        graph, dict(target), IDAEdits(edits), Quadratic(Kp="Kp"), params=dict(nominal)
+    )
+    try:
+        d = design(spec)
+    except BondPBCError as exc:
+        return failed(f"{type(exc).__name__}: {exc}")
+    mats = EngineFamily.symbolic(d)
+    known = {*plant_params, *theta, *(x.name for x in d.plant.states)}
+    extra = sorted({str(v) for m in mats for v in m.free_symbols} - known)
+    if extra:
+        return failed(
+            f"DesignError: the design uses names {extra} that are neither plant nor design "
+            "parameters; it cannot be evaluated per instance"
+        )
+    return DerivedStructure(label, edits, theta, plant_params, mats, "", "engine")
+
+
 def _derive_one(
     graph: Any,
     edits: tuple[Any, ...],
@@ -204,43 +267,9 @@ def _derive_one(
     target: Mapping[str, float],
     plant: PHSystem | None = None,
 ) -> DerivedStructure:
-    """Derive one structure (module level: runs in a forked worker too)."""
-    from bondpbc.designs import DesignSpec, IDAEdits, Quadratic, design
-    from bondpbc.designs.edits import edited_matrices
-    from bondpbc.search.families import EngineFamily
-
-    label = " + ".join(str(e) for e in edits)
-    pnames = tuple(str(getattr(e, "modulus", getattr(e, "resistance", ""))) for e in edits)
-    theta = (*pnames, "Kp")
-    plant_params = tuple(sorted(graph.params))
-
-    def failed(reason: str, how: str) -> DerivedStructure:
-        return DerivedStructure(label, edits, theta, plant_params, None, reason, how)
-
-    try:
-        base, Jd, Rd = edited_matrices(graph, edits, dict(nominal), plant)
-        reason = linear_matching_obstruction(base, Jd, Rd)
-    except BondPBCError:  # the engine says what is wrong, naming the edit
-        reason = None
-    if reason is not None:
-        return failed(f"DesignError: {reason}", "linear matching test")
-    spec = DesignSpec(
-        graph, dict(target), IDAEdits(edits), Quadratic(Kp="Kp"), params=dict(nominal)
-    )
-    try:
-        d = design(spec)
-    except BondPBCError as exc:
-        return failed(f"{type(exc).__name__}: {exc}", "engine")
-    mats = EngineFamily.symbolic(d)
-    known = {*plant_params, *theta, *(x.name for x in d.plant.states)}
-    extra = sorted({str(v) for m in mats for v in m.free_symbols} - known)
-    if extra:
-        return failed(
-            f"DesignError: the design uses names {extra} that are neither plant nor design "
-            "parameters; it cannot be evaluated per instance",
-            "engine",
-        )
-    return DerivedStructure(label, edits, theta, plant_params, mats, "", "engine")
+    """Derive one structure: the linear matching test, then the engine if it passes."""
+    refused = _screen_one(graph, edits, nominal, plant)
+    return refused if refused is not None else _engine_one(graph, edits, nominal, target)
 
 
 def design_family(spec: Any, param_names: Sequence[str], origin: str, label: str) -> Any:
@@ -298,7 +327,7 @@ _JOBS: list[tuple[Any, ...]] = []
 
 
 def _worker(i: int) -> DerivedStructure:  # pragma: no cover - child process
-    return _derive_one(*_JOBS[i])
+    return _engine_one(*_JOBS[i])
 
 
 #: the CPUs this process may use (the default number of derivation workers)
@@ -317,6 +346,7 @@ def derive_structures(
     nominal: Mapping[str, float],
     target: Mapping[str, float] | None = None,
     workers: int = 1,
+    meanwhile: Callable[[], object] | None = None,
 ) -> list[DerivedStructure]:
     """Every edit set's structure on ``graph``, each derived at most once per process.
 
@@ -333,7 +363,12 @@ def derive_structures(
         The design target: the states given, the rest solved by the engine (default
         ``{"q_s": 0.0}``, the edits generator's).
     workers
-        Forked processes for the structures not cached yet (1: this process).
+        Forked processes for the engine's derivations of the structures not cached yet
+        and not refused by the linear matching test (1: this process).
+    meanwhile
+        Work of this process's own to do while forked workers derive (e.g.
+        :func:`bondpbc.search.engine.warm`), called once in every case (after the
+        derivations when none is forked).
 
     Returns
     -------
@@ -365,18 +400,39 @@ def derive_structures(
         if key not in _CACHE and key not in pending:
             if plant is None:
                 plant = to_ph(graph)  # once: every edit set's linear test uses it
-            jobs.append((key, (graph, es, nom, tgt, plant)))
-            pending.add(key)
-    if _may_fork(workers, len(jobs)):
+            refused = _screen_one(graph, es, nom, plant)  # here: milliseconds each
+            if refused is not None:
+                _CACHE[key] = refused
+            else:
+                jobs.append((key, (graph, es, nom, tgt)))
+                pending.add(key)
+    failed: Exception | None = None  # of ``meanwhile``: raised once the derivations are kept
+    if _may_fork(workers, len(jobs)):  # the engine's derivations: a fork pool
         ctx = mp.get_context("fork")
         _JOBS[:] = [j for _, j in jobs]
         try:
             with ctx.Pool(min(workers, len(jobs)), initializer=fresh_tqdm_locks) as pool:
-                done = pool.map(_worker, range(len(jobs)), chunksize=1)
+                running = pool.map_async(_worker, range(len(jobs)), chunksize=1)
+                failed = _call(meanwhile)  # here, while the workers derive
+                done = running.get()
         finally:
             _JOBS.clear()
     else:
-        done = [_derive_one(*j) for _, j in jobs]
+        done = [_engine_one(*j) for _, j in jobs]
+        failed = _call(meanwhile)
     for (key, _), s in zip(jobs, done, strict=True):
         _CACHE[key] = s
+    if failed is not None:
+        raise failed
     return [_CACHE[k] for k in keys]
+
+
+def _call(fn: Callable[[], object] | None) -> Exception | None:
+    """Call ``fn`` (if any); the exception it raised, or ``None``."""
+    if fn is None:
+        return None
+    try:
+        fn()
+    except Exception as exc:  # re-raised by the caller after it kept its own results
+        return exc
+    return None
