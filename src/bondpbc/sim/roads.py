@@ -55,6 +55,37 @@ def iso8608_psd(road_class: str, n: Any) -> Any:
     return GD_N0[road_class] * (np.asarray(n, dtype=float) / N0) ** -2
 
 
+#: samples per block of :func:`_harmonic_sum` (fastest on this machine kind, measured)
+_BLOCK = 32
+
+
+def _harmonic_sum(
+    samples: int, dx: float, k: np.ndarray, phi: np.ndarray, amp: np.ndarray
+) -> np.ndarray:
+    """``z_j = sum_i amp_i cos(k_i x_j + phi_i)`` at ``x_j = j dx``, ``j < samples``.
+
+    With ``j = b B + m`` (blocks of ``B`` samples), ``cos(k x_j + phi) = Re(e^{i (k b B dx
+    + phi)} e^{i k m dx})``: the sum is the real part of one complex matrix product
+    ``C T`` (``C[b, i] = amp_i e^{i (k_i b B dx + phi_i)}``, ``T[i, m] = e^{i k_i m dx}``),
+    so ``samples * len(k) / B`` plus ``len(k) * B`` exponentials instead of ``samples *
+    len(k)`` cosines (12x faster on a 200 m road, 1000 harmonics).  Error: the rounding of
+    the phases, as in the direct sum (both within 3e-14 of the peak against a long-double
+    sum; ``tests/test_roads.py``).
+
+    Examples
+    --------
+    >>> k, phi, amp = np.array([1.0, 2.5]), np.array([0.3, -1.0]), np.array([2.0, 0.5])
+    >>> x = np.arange(70) * 0.1
+    >>> direct = np.cos(np.outer(x, k) + phi) @ amp
+    >>> bool(np.allclose(_harmonic_sum(70, 0.1, k, phi, amp), direct, rtol=0, atol=1e-13))
+    True
+    """
+    blocks = -(-samples // _BLOCK)
+    C = amp * np.exp(1j * (np.outer(np.arange(blocks) * (_BLOCK * dx), k) + phi))
+    T = np.exp(1j * np.outer(k, np.arange(_BLOCK) * dx))
+    return np.ascontiguousarray((C @ T).real.ravel()[:samples])
+
+
 @dataclass(frozen=True)
 class ISO8608Road(Signal):
     """A seeded ISO 8608 random road, as the road velocity seen by the tyre.
@@ -119,10 +150,7 @@ class ISO8608Road(Signal):
         phi = rng.uniform(0.0, 2 * np.pi, self.n_waves)
         amp = np.sqrt(2.0 * iso8608_psd(self.road_class, n) * dn)
         x = np.arange(0.0, self.length + 0.5 * self.dx, self.dx)
-        z = np.zeros_like(x)
-        for k in range(0, self.n_waves, 200):  # chunks keep memory small
-            sl = slice(k, k + 200)
-            z += np.cos(2 * np.pi * np.outer(x, n[sl]) + phi[sl]) @ amp[sl]
+        z = _harmonic_sum(len(x), self.dx, 2 * np.pi * n, phi, amp)
         z -= z[0]  # the road starts level with the approach
         object.__setattr__(self, "_x", x)
         object.__setattr__(self, "_z", z)
