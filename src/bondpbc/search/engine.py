@@ -225,7 +225,12 @@ def run_search(
         client = connect(scheduler, workers, processes)
         simulate = distributed_simulate(client, ev)
     try:
-        runner = _Runner(prob, simulate, default_workers() if jobs is None else max(1, int(jobs)))
+        runner = _Runner(
+            prob,
+            simulate,
+            default_workers() if jobs is None else max(1, int(jobs)),
+            ev.evaluate_staged if client is None else None,
+        )
         rng = np.random.default_rng(prob.seed)
         from bondpbc.search._progress import bar
 

@@ -35,18 +35,18 @@ Examples
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from functools import cached_property, lru_cache
+from functools import cached_property
 
 import numba
 import numpy as np
 import scipy.linalg
 
 from bondpbc.errors import SimulationError
+from bondpbc.search._inputs import _cached_input, _wk_modal, scenario_input
 from bondpbc.search._qc_lanes import lane_kernel, lane_layout
 from bondpbc.search.problem import METRICS, Bump, Road, Scenario
-from bondpbc.sim.batch_kernels import wk_foh
 from bondpbc.sim.linear import expm_pade13
 
 __all__ = ["METRICS", "Evaluator", "scenario_input"]
@@ -70,61 +70,23 @@ _RAW = (
     "ss_wk",
 )
 
-
-@lru_cache(maxsize=256)
-def _cached_input(scenario: Bump | Road, dt: float) -> np.ndarray:
-    out = scenario_input(scenario, dt)
-    out.flags.writeable = False
-    return out
-
-
-def scenario_input(scenario: Bump | Road, dt: float) -> np.ndarray:
-    """The road velocity per step (exact mean over the step), ``round(duration / dt)`` values.
-
-    Examples
-    --------
-    >>> from bondpbc.search.problem import Bump
-    >>> v = scenario_input(Bump("b", 0.05, 1.0, 2.0, 1.0), 0.01)
-    >>> abs(round(float(v.sum() * 0.01), 12))   # back to the road level after the bump
-    0.0
-    """
-    from bondpbc.sim import HalfSineBump, ISO8608Road
-
-    n = round(scenario.duration / dt)
-    t = np.arange(n + 1) * dt
-    if isinstance(scenario, Bump):
-        z = HalfSineBump(scenario.height, scenario.length, scenario.speed).displacement(t)
-    else:
-        road = ISO8608Road(scenario.road_class, scenario.speed, scenario.length, scenario.seed)
-        z = road.displacement(t)
-    return np.diff(np.asarray(z, dtype=float)) / dt
-
-
-@lru_cache(maxsize=16)
-def _wk_modal(dt: float) -> np.ndarray:
-    """The Wk filter of ``weighted_rms`` discretised as ``scipy.signal.lsim`` does.
-
-    lsim interpolates the input linearly between samples (its first-order hold); in modal
-    coordinates ``z_k = lam z_(k-1) + b0 a_(k-1) + b1 a_k``, ``y_k = Re(c z_k) + d a_k``,
-    one mode per complex-conjugate pair (every Wk pole is complex; ``c`` doubled).
-    Returns the ``(5, modes)`` complex array ``[lam, b0, b1, c, d]`` (read-only, once
-    per process and step).
-    """
-    Ad, Bd0, Bd1, C0, D0 = wk_foh(dt)  # the one Wk discretisation (sim.batch's too)
-    n = Ad.shape[0]
-    lam, V = np.linalg.eig(Ad)
-    Vi = np.linalg.inv(V)
-    keep = lam.imag > 0
-    if int(keep.sum()) * 2 != n:
-        raise AssertionError("Wk has a real pole; the modal filter assumes complex pairs")
-    out = np.zeros((5, int(keep.sum())), dtype=complex)
-    out[0] = lam[keep]
-    out[1] = (Vi @ Bd0)[keep]
-    out[2] = (Vi @ Bd1)[keep]
-    out[3] = 2.0 * (C0 @ V)[keep]
-    out[4] = D0
-    out.flags.writeable = False  # shared by every evaluator of this step (cached)
-    return out
+#: metric -> (``"rms"`` of a sum of squares or ``"raw"``, its column of _RAW), in order
+_FROM_RAW = {
+    "wk_rms_acceleration": ("rms", _RAW.index("ss_wk")),
+    "rms_acceleration": ("rms", _RAW.index("ss_a")),
+    "peak_acceleration": ("raw", _RAW.index("peak_a")),
+    "peak_body_velocity": ("raw", _RAW.index("peak_v")),
+    "rms_body_velocity": ("rms", _RAW.index("ss_v")),
+    "settling_time": ("raw", _RAW.index("settle")),
+    "peak_travel": ("raw", _RAW.index("peak_travel")),
+    "rms_tyre_load_fraction": ("rms", _RAW.index("ss_tyre")),
+    "peak_tyre_load_fraction": ("raw", _RAW.index("peak_tyre")),
+    "peak_control": ("raw", _RAW.index("peak_u")),
+    "rms_control": ("rms", _RAW.index("ss_u")),
+    "peak_stroke": ("raw", _RAW.index("peak_stroke")),
+    "peak_force": ("raw", _RAW.index("peak_force")),
+    "peak_power": ("raw", _RAW.index("peak_power")),
+}
 
 
 @numba.njit(cache=True, fastmath={"contract", "reassoc", "arcp", "nsz"}, boundscheck=False)
@@ -412,54 +374,109 @@ class Evaluator:
         True
         """
         K = np.ascontiguousarray(np.atleast_2d(np.asarray(gains, dtype=float)))
-        C = K.shape[0]
-        S = len(self.scenarios)
-        phi_ol, gu_ol, gv_ol, arow, consts, T = self._fixed
-        raw = np.zeros((C, S, len(_RAW)))
-        if C and S:
+        raw = np.zeros((K.shape[0], len(self.scenarios), len(_RAW)))
+        if K.shape[0] and len(self.scenarios):
             if kernel not in ("lanes", "fixed", "general"):
                 raise ValueError(f"kernel={kernel!r}; give 'lanes', 'fixed' or 'general'")
-            acl = np.ascontiguousarray(self.augmented(K))
-            quarter_car = K.shape[1] == 4 and self.wk.shape[1] == 4
-            how = "general" if general or not quarter_car else kernel
-            if how == "lanes":
-                order, steps, lanes = self._lanes
-                lane_kernel(
-                    acl, K, phi_ol, gu_ol, gv_ol, arow, order, steps, lanes, self.wk, consts, raw
-                )
-            else:
-                if how == "fixed":
-                    from bondpbc.search._qc_kernel import fixed_kernel as run
-                else:
-                    run = _kernel
-                run(
-                    acl, K, phi_ol, gu_ol, gv_ol, arow, self.vin, self.offsets, self.wk, consts, raw
-                )
+            how = "general" if general or not self._quarter_car(K) else kernel
+            self._simulate(K, raw, how, None)
+        return self._metrics(raw)
 
-        def col(name: str) -> np.ndarray:
-            return raw[:, :, _RAW.index(name)]
+    def _quarter_car(self, K: np.ndarray) -> bool:
+        return K.shape[1] == 4 and self.wk.shape[1] == 4
 
-        def rms(name: str) -> np.ndarray:
-            return np.sqrt(col(name) * self.dt / T)
+    def _simulate(self, K: np.ndarray, raw: np.ndarray, how: str, blocks: slice | None) -> None:
+        """Run kernel ``how`` for the gain rows ``K`` into ``raw`` (lanes: ``blocks`` only)."""
+        phi_ol, gu_ol, gv_ol, arow, consts, _ = self._fixed
+        acl = np.ascontiguousarray(self.augmented(K))
+        if how == "lanes":
+            order, steps, lanes = self._lanes
+            if blocks is not None:
+                order, steps, lanes = order[blocks], steps[blocks], lanes[blocks]
+            lane_kernel(
+                acl, K, phi_ol, gu_ol, gv_ol, arow, order, steps, lanes, self.wk, consts, raw
+            )
+            return
+        if how == "fixed":
+            from bondpbc.search._qc_kernel import fixed_kernel as run
+        else:
+            run = _kernel
+        run(acl, K, phi_ol, gu_ol, gv_ol, arow, self.vin, self.offsets, self.wk, consts, raw)
 
-        out_m = {
-            "wk_rms_acceleration": rms("ss_wk"),
-            "rms_acceleration": rms("ss_a"),
-            "peak_acceleration": col("peak_a"),
-            "peak_body_velocity": col("peak_v"),
-            "rms_body_velocity": rms("ss_v"),
-            "settling_time": col("settle"),
-            "peak_travel": col("peak_travel"),
-            "rms_tyre_load_fraction": rms("ss_tyre"),
-            "peak_tyre_load_fraction": col("peak_tyre"),
-            "peak_control": col("peak_u"),
-            "rms_control": rms("ss_u"),
-            "peak_stroke": col("peak_stroke"),
-            "peak_force": col("peak_force"),
-            "peak_power": col("peak_power"),
-        }
+    @cached_property
+    def stages(self) -> tuple[tuple[slice, np.ndarray], ...]:
+        """The lane blocks, shortest first, with the scenarios done after each.
+
+        ``(blocks, done)`` per stage: the lane kernel's blocks of that stage (a slice)
+        and the ``(S,)`` mask of the scenarios simulated once it has run (every scenario
+        after the last stage).  :meth:`evaluate_staged` runs them in this order.
+
+        Examples
+        --------
+        >>> from bondpbc.search.problem import Bump
+        >>> b = Bump("b", 0.05, 1.0, 10.0, 1.0)
+        >>> ev = Evaluator.for_plant("quarter_car", (b, b), 0.01)
+        >>> [done.tolist() for _, done in ev.stages]
+        [[True, True]]
+        """
+        order, steps, _ = self._lanes
+        done = np.zeros(len(self.scenarios), dtype=bool)
+        out = []
+        for b in sorted(range(order.shape[0]), key=lambda b: int(steps[b, 0])):
+            done = done.copy()
+            done[order[b][order[b] >= 0]] = True
+            done.flags.writeable = False
+            out.append((slice(b, b + 1), done))
+        return tuple(out)
+
+    def evaluate_staged(
+        self, gains: np.ndarray, names: frozenset[str] | None = None
+    ) -> Iterator[tuple[dict[str, np.ndarray], np.ndarray]]:
+        """:meth:`evaluate` of one or more gain rows by :attr:`stages`, shortest first.
+
+        Yields ``(metrics, done)`` after each stage: the metrics of the scenarios simulated
+        so far (zero for the others; only those in ``names`` when given) and their mask.
+        After the last stage the metrics are those of :meth:`evaluate`, to the bit (every
+        scenario's run is the same arithmetic, whichever call of the kernel takes it).  A
+        caller that needs only a lower bound stops early (every metric is a magnitude, at
+        least zero, and each scenario's value is final once its stage has run).  Plants
+        other than the quarter car take one stage.
+
+        Examples
+        --------
+        >>> from bondpbc.search.problem import Bump
+        >>> ev = Evaluator.for_plant("quarter_car", (Bump("b", 0.05, 1.0, 2.0, 1.0),
+        ...                                          Bump("c", 0.05, 1.0, 2.0, 3.0)), 0.01)
+        >>> *_, (m, done) = ev.evaluate_staged(np.zeros((1, 4)))
+        >>> bool(done.all()), bool(np.array_equal(m["peak_travel"],
+        ...                                       ev.evaluate(np.zeros((1, 4)))["peak_travel"]))
+        (True, True)
+        """
+        K = np.ascontiguousarray(np.atleast_2d(np.asarray(gains, dtype=float)))
+        raw = np.zeros((K.shape[0], len(self.scenarios), len(_RAW)))
+        if not (K.shape[0] and len(self.scenarios)) or not self._quarter_car(K):
+            if K.shape[0] and len(self.scenarios):
+                self._simulate(K, raw, "general", None)
+            yield self._metrics(raw, names), np.ones(len(self.scenarios), dtype=bool)
+            return
+        for blocks, done in self.stages:
+            self._simulate(K, raw, "lanes", blocks)
+            yield self._metrics(raw, names), done
+
+    def _metrics(
+        self, raw: np.ndarray, names: frozenset[str] | None = None
+    ) -> dict[str, np.ndarray]:
+        """Every metric (or those in ``names``) from the kernel's raw sums and peaks
+        (``(C, S, len(_RAW))``)."""
+        T = self._fixed[5]
         bad = ~np.all(np.isfinite(raw), axis=2)
-        if bad.any():  # a diverging run: every metric of that scenario is infinite
-            for v in out_m.values():
+        out_m = {}
+        for name, (what, col) in _FROM_RAW.items():
+            if names is not None and name not in names:
+                continue
+            v = raw[:, :, col].copy()  # not a view: a later stage fills raw in
+            v = np.sqrt(v * self.dt / T) if what == "rms" else v
+            if bad.any():  # a diverging run: every metric of that scenario is infinite
                 v[bad] = np.inf
+            out_m[name] = v
         return out_m

@@ -26,8 +26,8 @@ from bondpbc.search.families import (
     H2Family,
     SkyhookFamily,
     StateFeedbackFamily,
-    certify,
 )
+from bondpbc.search.neldermead import nelder_mead
 from bondpbc.search.problem import (
     DesignProblem,
     GeneratorSpec,
@@ -179,8 +179,6 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
     ``bondpbc.cases.suspension_baselines.h2_optimal`` (limits as H2 bounds, recorded as
     a candidate of its own) and from the best ``h2`` grid candidate within the limits.
     """
-    from scipy.optimize import minimize
-
     from bondpbc.cases.suspension_baselines import h2_comfort_problem
     from bondpbc.designs.h2_problem import output_norms
 
@@ -190,15 +188,8 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
     K_c = h2_bounds_gain(r.problem)
     r.run(_Batch(fam, K_c, "h2_optimal-H2-bounds"), "h2_optimal", "H2-optimal, limits as H2 bounds")
 
-    def cost(K: np.ndarray) -> float:
-        Kc, Jd, Rd, Pd = fam.matrices(K[None])
-        cert = certify(r.lp, Kc, Jd, Rd, Pd)
-        if not cert.holds[0]:
-            return 1e6
-        sc = r.score(Kc, r.simulate(Kc), cert.eigenvalues)[0]
-        h2 = pr.level * output_norms(pr, Kc)["objective"]
-        sc["objectives"][r.problem.primary.metric] = h2
-        return r.penalised(sc)
+    def h2(Kc: np.ndarray) -> float:
+        return float(pr.level * output_norms(pr, Kc)["objective"])
 
     starts = [K_c[0]]
     grid = [c for c in r.rows if c.origin == "h2" and c.within_limits]
@@ -208,11 +199,18 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
     best: tuple[float, np.ndarray] | None = None
     for K0 in starts:
         scale = np.abs(K0) + 1e-3 * (np.abs(K0).max() + 1e-12)
-        out = minimize(
-            lambda z, K0=K0, scale=scale: cost(K0 + z * scale),
+
+        # scipy's Nelder-Mead steps; a trial point is simulated only as far as it can
+        # still be kept (the exact H2 norm first: the penalised cost is at least it)
+        def cost(z: np.ndarray, above: float, K0: np.ndarray = K0, s: np.ndarray = scale) -> float:
+            return r.lazy_cost(fam, K0 + z * s, above, h2)
+
+        out = nelder_mead(
+            cost,
             np.zeros(K0.size),
-            method="Nelder-Mead",
-            options={"maxiter": int(g.option("iterations", 600)), "xatol": 1e-6, "fatol": 1e-9},
+            maxiter=int(g.option("iterations", 600)),
+            xatol=1e-6,
+            fatol=1e-9,
         )
         Kx = K0 + out.x * scale
         if best is None or out.fun < best[0]:
@@ -326,12 +324,20 @@ def _gen_state_feedback(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) 
     for c in top:
         z0 = np.zeros(K0.size)
         Kc = np.array(c.K)
-        res = minimize(
-            lambda z, Kc=Kc: r.evaluate_one(fam, Kc + z * scale),
-            z0,
-            method=method,
-            options={"maxiter": int(g.option("iterations", 800)), "xatol": 1e-6, "fatol": 1e-9},
-        )
+        opts = {"maxiter": int(g.option("iterations", 800)), "xatol": 1e-6, "fatol": 1e-9}
+        if method.lower() == "nelder-mead":  # scipy's steps, lazy trial points
+
+            def cost(z: np.ndarray, above: float, Kc: np.ndarray = Kc) -> float:
+                return r.lazy_cost(fam, Kc + z * scale, above)
+
+            res: Any = nelder_mead(cost, z0, maxiter=int(opts["maxiter"]), xatol=1e-6, fatol=1e-9)
+        else:
+            res = minimize(
+                lambda z, Kc=Kc: r.evaluate_one(fam, Kc + z * scale),
+                z0,
+                method=method,
+                options=opts,
+            )
         r.run(
             _Batch(fam, (Kc + res.x * scale)[None], "state_feedback-opt"),
             "state_feedback",

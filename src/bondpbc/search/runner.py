@@ -9,7 +9,7 @@ Examples
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -18,6 +18,7 @@ import numpy as np
 from bondpbc.errors import ParameterError
 from bondpbc.search.families import (
     LinearPlant,
+    StateFeedbackFamily,
     certify,
     linear_plant,
 )
@@ -27,10 +28,16 @@ from bondpbc.search.problem import (
     Objective,
 )
 from bondpbc.search.result import Candidate
+from bondpbc.search.single import certify_gain
 
 __all__ = ["PENALTY"]
 
 PENALTY = 10.0
+#: ``gains -> (metrics, done)`` per stage, the last with every scenario
+#: (:meth:`bondpbc.search.evaluate.Evaluator.evaluate_staged`)
+Staged = Callable[
+    [np.ndarray, frozenset[str] | None], Iterator[tuple[dict[str, np.ndarray], np.ndarray]]
+]
 
 
 @dataclass
@@ -50,11 +57,15 @@ class _Runner:
         problem: DesignProblem,
         simulate: Callable[[np.ndarray], dict[str, np.ndarray]],
         workers: int = 1,
+        staged: Staged | None = None,
     ):
         self.problem = problem
         self.workers = workers  # processes for symbolic derivations (structures)
         self.lp: LinearPlant = linear_plant(problem.plant)
         self.simulate = simulate
+        # the local evaluator's scenarios by stages (lazy costs); else one stage: simulate
+        self.staged: Staged = staged or (lambda K, names: iter([(simulate(K), self._all)]))
+        self._all = np.ones(len(problem.scenarios), dtype=bool)
         self.rows: list[Candidate] = []
         self.failures: list[dict[str, str]] = []
         self.enumerated = 0
@@ -62,6 +73,10 @@ class _Runner:
         g = [s.group for s in problem.scenarios]
         self.masks = {grp: np.array([x == grp for x in g]) for grp in problem.groups}
         self._masks_over: dict[tuple[str, ...], np.ndarray] = {}
+        # the metrics penalised() reads (the primary objective and the limits)
+        self._needed = frozenset(
+            [problem.primary.metric, *(c.metric for c in problem.constraints)]
+        ) - {"min_damping_ratio"}
         items: list[Objective | Constraint] = [*problem.objectives, *problem.constraints]
         for o in items:
             missing = [grp for grp in o.over if grp not in self.masks]
@@ -181,8 +196,85 @@ class _Runner:
 
     def evaluate_one(self, fam: Any, theta: np.ndarray) -> float:
         """Penalised objective of one ``theta`` (optimisers), without recording it."""
-        K, Jd, Rd, Pd = fam.matrices(np.atleast_2d(theta))
-        cert = certify(self.lp, K, Jd, Rd, Pd)
-        if not cert.holds[0]:
+        return self.lazy_cost(fam, theta)
+
+    def lazy_cost(
+        self,
+        fam: Any,
+        theta: np.ndarray,
+        above: float = math.inf,
+        objective: Callable[[np.ndarray], float] | None = None,
+    ) -> float:
+        """The penalised cost of one ``theta`` (with ``objective``: that function of
+        ``K`` as the primary objective) exactly when it is at most ``above``; else
+        possibly a lower bound of it that exceeds ``above``
+        (:func:`bondpbc.search.neldermead.nelder_mead`).
+
+        The certificate first (:func:`bondpbc.search.single.certify_gain` for a plain
+        state feedback, the batched one otherwise: the same verdict); then the bound
+        before each stage of the simulation (:attr:`staged`): the objective given (it
+        needs no simulation) with no penalty, then the penalty of the scenarios simulated
+        so far.  Every metric is at least zero and the penalised cost grows with the
+        objective and with each limit's violation, so the scenarios not yet simulated
+        taken as zero (for a ``min`` limit: left out) give a lower bound.  The exact
+        value is the arithmetic of :meth:`score` and :meth:`penalised`, to the bit.
+        """
+        if type(fam) is StateFeedbackFamily:  # theta is K
+            K = np.atleast_2d(np.asarray(theta, dtype=float))
+            holds, eig = certify_gain(self.lp, K[0])
+        else:
+            K, Jd, Rd, Pd = fam.matrices(np.atleast_2d(theta))
+            cert = certify(self.lp, K, Jd, Rd, Pd)
+            holds, eig = bool(cert.holds[0]), cert.eigenvalues
+        if not holds:
             return 1e6
-        return self.penalised(self.score(K, self.simulate(K), cert.eigenvalues)[0])
+        f = None
+        if objective is not None:
+            f = objective(K)
+            if not math.isfinite(f):
+                return 1e6
+            if f > above:
+                return f
+        for metrics, done in self.staged(K, self._needed):
+            exact = bool(done.all())
+            lb = self._bound(metrics, done, eig, f, exact)
+            if exact or lb > above:
+                return lb
+        raise AssertionError("the last stage simulates every scenario")
+
+    def _bound(
+        self,
+        metrics: dict[str, np.ndarray],
+        done: np.ndarray,
+        eigenvalues: np.ndarray,
+        f: float | None,
+        exact: bool,
+    ) -> float:
+        """:meth:`penalised` of one candidate from the scenarios ``done`` (``exact``:
+        all of them, the value of ``penalised(score(...))`` to the bit; else a lower
+        bound), with ``f`` as the primary objective when given."""
+        prim = self.problem.primary
+        if f is None:
+            vals = metrics[prim.metric][:, self._over(prim.over)]  # as in score
+            f = float((vals.mean(axis=1) if prim.aggregate == "mean" else vals.max(axis=1))[0])
+        if not math.isfinite(f):
+            return 1e6
+        pen = 0.0
+        for c in self.problem.constraints:
+            if c.metric == "min_damping_ratio":
+                ev = eigenvalues
+                v = float((-ev.real / np.maximum(np.abs(ev), 1e-300)).min(axis=1)[0])
+            elif c.bound == "max":
+                v = float(metrics[c.metric][:, self._over(c.over)].max(axis=1)[0])
+            else:  # the minimum over the scenarios done is at least the true one
+                sel = self._over(c.over) & done
+                if not sel.any():
+                    continue
+                v = float(metrics[c.metric][:, sel].min(axis=1)[0])
+                if not (exact or math.isfinite(v)):
+                    continue
+            if not math.isfinite(v):
+                return 1e6
+            gap = (v - c.limit) if c.bound == "max" else (c.limit - v)
+            pen += max(0.0, gap) / max(abs(c.limit), 1e-9)
+        return f * (1.0 + PENALTY * pen) + PENALTY * pen
