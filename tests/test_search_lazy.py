@@ -61,7 +61,7 @@ def test_nelder_mead_takes_scipys_steps_exactly_and_lazily(fun, x0, opts) -> Non
 def runner() -> tuple[_Runner, Evaluator, np.ndarray]:
     p = load_problem("quarter_car_comfort")
     ev = Evaluator.for_plant(p.plant, p.scenarios, p.dt, _saturation(p))
-    r = _Runner(p, ev.evaluate, staged=ev.evaluate_staged)
+    r = _Runner(p, ev.evaluate, evaluator=ev)
     K0 = np.array(h2_bounds_gain(p))[0]
     # around the H2 gain, wide enough that about a quarter are not certified
     Ks = K0 * (1.0 + 0.6 * np.random.default_rng(3).standard_normal((150, 4)))

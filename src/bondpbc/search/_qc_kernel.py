@@ -1,6 +1,6 @@
 """The quarter-car evaluation kernel with its sizes fixed: 4 plant states, 4 Wk modes.
 
-The same recurrences as :func:`bondpbc.search.evaluate._kernel` (one candidate's exact
+The same recurrences as :func:`bondpbc.search._general_kernel.general_kernel` (one candidate's exact
 zero-order-hold closed loop, the saturated open-loop step, the modal Wk filter and the
 metrics' running sums), written on scalars so that the state, the stroke and the Wk
 modes live in registers instead of small heap arrays: the state update is a chain of

@@ -229,7 +229,7 @@ def run_search(
             prob,
             simulate,
             default_workers() if jobs is None else max(1, int(jobs)),
-            ev.evaluate_staged if client is None else None,
+            ev if client is None else None,
         )
         rng = np.random.default_rng(prob.seed)
         from bondpbc.search._progress import bar

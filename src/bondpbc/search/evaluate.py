@@ -39,7 +39,6 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 
-import numba
 import numpy as np
 import scipy.linalg
 
@@ -47,9 +46,8 @@ from bondpbc.errors import SimulationError
 from bondpbc.search._inputs import _cached_input, _wk_modal, scenario_input
 from bondpbc.search._qc_lanes import lane_kernel, lane_layout
 from bondpbc.search.problem import METRICS, Bump, Road, Scenario
-from bondpbc.sim.linear import expm_pade13
 
-__all__ = ["METRICS", "Evaluator", "scenario_input"]
+__all__ = ["METRICS", "Evaluator", "raw_column", "scenario_input"]
 
 GRAVITY = 9.81
 # per-scenario raw quantities the kernel accumulates (column order of its output)
@@ -89,101 +87,16 @@ _FROM_RAW = {
 }
 
 
-@numba.njit(cache=True, fastmath={"contract", "reassoc", "arcp", "nsz"}, boundscheck=False)
-def _kernel(
-    acl: np.ndarray,  # (C, n2, n2): [[A + Bu K, 0, Bv], [K, 0, 0], [0, 0, 0]] * dt
-    gains: np.ndarray,  # (C, n) law rows
-    phi_ol: np.ndarray,  # (n1, n1) open loop + stroke
-    gu_ol: np.ndarray,  # (n1,)
-    gv_ol: np.ndarray,  # (n1,)
-    arow: np.ndarray,  # (n,) body acceleration row of A / M
-    vin: np.ndarray,  # all scenarios' inputs, concatenated
-    offsets: np.ndarray,  # (S + 1,) start of each scenario in vin
-    wk: np.ndarray,  # (5, modes) complex: lam, b0, b1, c, d of the modal Wk filter
-    consts: np.ndarray,  # 1/M, kt/static, k, lo, hi, dt
-    out: np.ndarray,  # (C, S, len(_RAW))
-) -> None:
-    n2 = acl.shape[1]
-    n1 = n2 - 1
-    n = n1 - 1
-    inv_m, tyre, kspring = consts[0], consts[1], consts[2]
-    lo, hi, dt = consts[3], consts[4], consts[5]
-    dwk = wk[4, 0].real
-    nm = wk.shape[1]
-    longest = 0
-    for s in range(offsets.shape[0] - 1):
-        longest = max(longest, offsets[s + 1] - offsets[s])
-    for c in range(acl.shape[0]):
-        x = np.zeros(n1)
-        xn = np.zeros(n1)
-        z = np.zeros(nm, dtype=np.complex128)
-        vabs = np.zeros(longest + 1)
-        e = expm_pade13(acl[c])
-        phi = e[:n1, :n1].copy()
-        gam = e[:n1, n1].copy()
-        for s in range(offsets.shape[0] - 1):
-            v0 = offsets[s]
-            steps = offsets[s + 1] - v0
-            x[:] = 0.0
-            z[:] = 0.0
-            pv = ssv = pa = ssa = ptr = sst = ptt = pu = ssu = pst = pf = pp = ssw = 0.0
-            a_prev = 0.0
-            for k in range(steps + 1):
-                u = 0.0
-                a = 0.0
-                for i in range(n):
-                    u += gains[c, i] * x[i]
-                    a += arow[i] * x[i]
-                y = dwk * a
-                for i in range(nm):
-                    if k > 0:
-                        z[i] = wk[0, i] * z[i] + wk[1, i] * a_prev + wk[2, i] * a
-                    y += (wk[3, i] * z[i]).real
-                a_prev = a
-                v = x[0] * inv_m
-                travel = x[2] + x[n]
-                tl = tyre * x[3]
-                force = kspring * x[2]
-                w = 0.5 if (k == 0 or k == steps) else 1.0
-                ssv += w * v * v
-                ssa += w * a * a
-                sst += w * tl * tl
-                ssu += w * u * u
-                ssw += w * y * y
-                vabs[k] = abs(v)
-                pv = max(pv, abs(v))
-                pa = max(pa, abs(a))
-                ptr = max(ptr, abs(travel))
-                ptt = max(ptt, abs(tl))
-                pu = max(pu, abs(u))
-                pst = max(pst, abs(x[n]))
-                pf = max(pf, abs(force))
-                pp = max(pp, abs(u * force))
-                if k == steps:
-                    break
-                d = vin[v0 + k]
-                if lo <= u <= hi:
-                    for i in range(n1):
-                        acc = gam[i] * d
-                        for j in range(n1):
-                            acc += phi[i, j] * x[j]
-                        xn[i] = acc
-                else:
-                    us = min(max(u, lo), hi)
-                    for i in range(n1):
-                        acc = gu_ol[i] * us + gv_ol[i] * d
-                        for j in range(n1):
-                            acc += phi_ol[i, j] * x[j]
-                        xn[i] = acc
-                x[:] = xn
-            last = 0
-            thr = 0.02 * pv
-            for k in range(steps + 1):
-                if vabs[k] > thr:
-                    last = k
-            vals = (pv, ssv, pa, ssa, ptr, sst, ptt, pu, ssu, pst, pf, pp, last * dt, ssw)
-            for i in range(len(vals)):
-                out[c, s, i] = vals[i]
+def raw_column(metric: str) -> tuple[int, bool]:
+    """``(column of the kernel's raw output, whether the metric is its rms)`` of a metric.
+
+    Examples
+    --------
+    >>> raw_column("wk_rms_acceleration"), raw_column("peak_travel")
+    ((13, True), (4, False))
+    """
+    how, col = _FROM_RAW[metric]
+    return col, how == "rms"
 
 
 @dataclass(frozen=True)
@@ -385,6 +298,58 @@ class Evaluator:
     def _quarter_car(self, K: np.ndarray) -> bool:
         return K.shape[1] == 4 and self.wk.shape[1] == 4
 
+    def lanes_for(self, gains: np.ndarray) -> bool:
+        """Whether ``gains`` run on the lane kernel by :attr:`stages` (:meth:`run_stage`).
+
+        Examples
+        --------
+        >>> Evaluator.for_plant("quarter_car", (), 0.01).lanes_for(np.zeros((1, 4)))
+        False
+        """
+        K = np.atleast_2d(gains)
+        return bool(K.shape[0] and len(self.scenarios) and self._quarter_car(K))
+
+    @property
+    def raw_width(self) -> int:
+        """Columns of the kernel's raw output per scenario (``raw`` of :meth:`run_stage`).
+
+        Examples
+        --------
+        >>> Evaluator.for_plant("quarter_car", (), 0.01).raw_width
+        14
+        """
+        return len(_RAW)
+
+    @property
+    def durations(self) -> np.ndarray:
+        """``(S,)`` the scenarios' durations [s] (the rms metrics' denominators).
+
+        Examples
+        --------
+        >>> from bondpbc.search.problem import Bump
+        >>> Evaluator.for_plant("quarter_car", (Bump("b", 0.05, 1.0, 2.0, 1.0),), 0.01).durations
+        array([1.])
+        """
+        return self._fixed[5]
+
+    def run_stage(self, gains: np.ndarray, raw: np.ndarray, blocks: slice) -> None:
+        """Simulate the lane blocks ``blocks`` (a stage of :attr:`stages`) into ``raw``.
+
+        ``raw`` is ``(C, S, raw_width)``; the scenarios of those blocks are written, the
+        others left alone (see :func:`bondpbc.search._score.penalised_raw`).
+
+        Examples
+        --------
+        >>> from bondpbc.search.problem import Bump
+        >>> ev = Evaluator.for_plant("quarter_car", (Bump("b", 0.05, 1.0, 2.0, 1.0),), 0.01)
+        >>> raw = np.zeros((1, 1, ev.raw_width))
+        >>> ev.run_stage(np.zeros((1, 4)), raw, ev.stages[0][0])
+        >>> bool(raw[0, 0, 0] > 0)
+        True
+        """
+        K = np.ascontiguousarray(np.atleast_2d(np.asarray(gains, dtype=float)))
+        self._simulate(K, raw, "lanes", blocks)
+
     def _simulate(self, K: np.ndarray, raw: np.ndarray, how: str, blocks: slice | None) -> None:
         """Run kernel ``how`` for the gain rows ``K`` into ``raw`` (lanes: ``blocks`` only)."""
         phi_ol, gu_ol, gv_ol, arow, consts, _ = self._fixed
@@ -400,7 +365,7 @@ class Evaluator:
         if how == "fixed":
             from bondpbc.search._qc_kernel import fixed_kernel as run
         else:
-            run = _kernel
+            from bondpbc.search._general_kernel import general_kernel as run
         run(acl, K, phi_ol, gu_ol, gv_ol, arow, self.vin, self.offsets, self.wk, consts, raw)
 
     @cached_property

@@ -9,13 +9,14 @@ Examples
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bondpbc.errors import ParameterError
+from bondpbc.search._score import penalised_raw
 from bondpbc.search.families import (
     LinearPlant,
     StateFeedbackFamily,
@@ -23,21 +24,17 @@ from bondpbc.search.families import (
     linear_plant,
 )
 from bondpbc.search.problem import (
-    Constraint,
     DesignProblem,
-    Objective,
 )
 from bondpbc.search.result import Candidate
 from bondpbc.search.single import certify_gain
 
+if TYPE_CHECKING:
+    from bondpbc.search.evaluate import Evaluator
+
 __all__ = ["PENALTY"]
 
 PENALTY = 10.0
-#: ``gains -> (metrics, done)`` per stage, the last with every scenario
-#: (:meth:`bondpbc.search.evaluate.Evaluator.evaluate_staged`)
-Staged = Callable[
-    [np.ndarray, frozenset[str] | None], Iterator[tuple[dict[str, np.ndarray], np.ndarray]]
-]
 
 
 @dataclass
@@ -57,15 +54,14 @@ class _Runner:
         problem: DesignProblem,
         simulate: Callable[[np.ndarray], dict[str, np.ndarray]],
         workers: int = 1,
-        staged: Staged | None = None,
+        evaluator: Evaluator | None = None,
     ):
         self.problem = problem
         self.workers = workers  # processes for symbolic derivations (structures)
         self.lp: LinearPlant = linear_plant(problem.plant)
         self.simulate = simulate
-        # the local evaluator's scenarios by stages (lazy costs); else one stage: simulate
-        self.staged: Staged = staged or (lambda K, names: iter([(simulate(K), self._all)]))
-        self._all = np.ones(len(problem.scenarios), dtype=bool)
+        # the local evaluator (``simulate`` is its evaluate): the optimisers' lean path
+        self.evaluator = evaluator
         self.rows: list[Candidate] = []
         self.failures: list[dict[str, str]] = []
         self.enumerated = 0
@@ -73,18 +69,6 @@ class _Runner:
         g = [s.group for s in problem.scenarios]
         self.masks = {grp: np.array([x == grp for x in g]) for grp in problem.groups}
         self._masks_over: dict[tuple[str, ...], np.ndarray] = {}
-        # the metrics penalised() reads (the primary objective and the limits)
-        self._needed = frozenset(
-            [problem.primary.metric, *(c.metric for c in problem.constraints)]
-        ) - {"min_damping_ratio"}
-        items: list[Objective | Constraint] = [*problem.objectives, *problem.constraints]
-        for o in items:
-            missing = [grp for grp in o.over if grp not in self.masks]
-            if missing:
-                raise ParameterError(
-                    f"problem '{problem.name}': {o.metric} is taken over scenario groups "
-                    f"{missing}, which have no scenarios (groups: {list(problem.groups)})"
-                )
 
     # -------------------------------------------------------------- scoring
     def _over(self, over: tuple[str, ...]) -> np.ndarray:
@@ -212,12 +196,13 @@ class _Runner:
 
         The certificate first (:func:`bondpbc.search.single.certify_gain` for a plain
         state feedback, the batched one otherwise: the same verdict); then the bound
-        before each stage of the simulation (:attr:`staged`): the objective given (it
-        needs no simulation) with no penalty, then the penalty of the scenarios simulated
-        so far.  Every metric is at least zero and the penalised cost grows with the
-        objective and with each limit's violation, so the scenarios not yet simulated
-        taken as zero (for a ``min`` limit: left out) give a lower bound.  The exact
-        value is the arithmetic of :meth:`score` and :meth:`penalised`, to the bit.
+        before each stage of the local evaluator's simulation
+        (:attr:`bondpbc.search.evaluate.Evaluator.stages`, shortest first): the
+        objective given (it needs no simulation) with no penalty, then
+        :func:`bondpbc.search._score.penalised_raw` of the scenarios simulated so far (a
+        lower bound; with every scenario, :meth:`penalised` of :meth:`score`, to the
+        bit).  Without a local quarter-car evaluator: :meth:`penalised` of
+        :meth:`score` of ``simulate``.
         """
         if type(fam) is StateFeedbackFamily:  # theta is K
             K = np.atleast_2d(np.asarray(theta, dtype=float))
@@ -228,53 +213,58 @@ class _Runner:
             holds, eig = bool(cert.holds[0]), cert.eigenvalues
         if not holds:
             return 1e6
-        f = None
+        f = math.nan
         if objective is not None:
             f = objective(K)
             if not math.isfinite(f):
                 return 1e6
             if f > above:
                 return f
-        for metrics, done in self.staged(K, self._needed):
-            exact = bool(done.all())
-            lb = self._bound(metrics, done, eig, f, exact)
-            if exact or lb > above:
-                return lb
+        ev = self.evaluator
+        if ev is None or not ev.lanes_for(K):  # the general path, exactly the old one
+            sc = self.score(K, self.simulate(K), eig)[0]
+            if objective is not None:
+                sc["objectives"][self.problem.primary.metric] = f
+            return self.penalised(sc)
+        zeta = 0.0
+        if self._spec[-1]:  # a damping-ratio limit: as score computes it
+            zeta = float((-eig.real / np.maximum(np.abs(eig), 1e-300)).min(axis=1)[0])
+        raw = np.zeros((1, len(self.problem.scenarios), ev.raw_width))
+        prim, prim_idx, cons, limits, ptr, idx, _ = self._spec
+        T = ev.durations
+        for blocks, done in ev.stages:
+            ev.run_stage(K, raw, blocks)
+            v = penalised_raw(
+                raw, 0, ev.dt, T, done, f, prim, prim_idx, cons, limits, ptr, idx, zeta, PENALTY
+            )
+            if v > above or done.all():
+                return float(v)
         raise AssertionError("the last stage simulates every scenario")
 
-    def _bound(
-        self,
-        metrics: dict[str, np.ndarray],
-        done: np.ndarray,
-        eigenvalues: np.ndarray,
-        f: float | None,
-        exact: bool,
-    ) -> float:
-        """:meth:`penalised` of one candidate from the scenarios ``done`` (``exact``:
-        all of them, the value of ``penalised(score(...))`` to the bit; else a lower
-        bound), with ``f`` as the primary objective when given."""
-        prim = self.problem.primary
-        if f is None:
-            vals = metrics[prim.metric][:, self._over(prim.over)]  # as in score
-            f = float((vals.mean(axis=1) if prim.aggregate == "mean" else vals.max(axis=1))[0])
-        if not math.isfinite(f):
-            return 1e6
-        pen = 0.0
-        for c in self.problem.constraints:
+    @cached_property
+    def _spec(self) -> tuple[Any, ...]:
+        """:meth:`penalised` as arrays for :func:`bondpbc.search._score.penalised_raw`."""
+        from bondpbc.search.evaluate import raw_column
+
+        def where(over: tuple[str, ...]) -> np.ndarray:
+            return np.flatnonzero(self._over(over)).astype(np.int64)
+
+        pr = self.problem.primary
+        col, rms = raw_column(pr.metric)
+        prim = np.array([col, rms, pr.aggregate == "mean"], dtype=np.int64)
+        cons = np.zeros((len(self.problem.constraints), 3), dtype=np.int64)
+        limits = np.zeros(len(self.problem.constraints))
+        ptr = [0]
+        idx: list[np.ndarray] = []
+        damping = False
+        for k, c in enumerate(self.problem.constraints):
             if c.metric == "min_damping_ratio":
-                ev = eigenvalues
-                v = float((-ev.real / np.maximum(np.abs(ev), 1e-300)).min(axis=1)[0])
-            elif c.bound == "max":
-                v = float(metrics[c.metric][:, self._over(c.over)].max(axis=1)[0])
-            else:  # the minimum over the scenarios done is at least the true one
-                sel = self._over(c.over) & done
-                if not sel.any():
-                    continue
-                v = float(metrics[c.metric][:, sel].min(axis=1)[0])
-                if not (exact or math.isfinite(v)):
-                    continue
-            if not math.isfinite(v):
-                return 1e6
-            gap = (v - c.limit) if c.bound == "max" else (c.limit - v)
-            pen += max(0.0, gap) / max(abs(c.limit), 1e-9)
-        return f * (1.0 + PENALTY * pen) + PENALTY * pen
+                cons[k] = (-1, 0, c.bound == "max")
+                damping = True
+            else:
+                cons[k] = (*raw_column(c.metric), c.bound == "max")
+                idx.append(where(c.over))
+            limits[k] = c.limit
+            ptr.append(ptr[-1] + (len(idx[-1]) if cons[k, 0] >= 0 else 0))
+        flat = np.concatenate(idx) if idx else np.zeros(0, dtype=np.int64)
+        return (prim, where(pr.over), cons, limits, np.array(ptr, np.int64), flat, damping)
