@@ -5,10 +5,7 @@ controllability Gramian from the disturbance, and ``sqrt(c W c^T)`` per output.
 Examples
 --------
 >>> import numpy as np
->>> from bondpbc.cases.suspension import plant
->>> from bondpbc.designs.h2_problem import Output, h2_problem
->>> pl = plant("appendix")
->>> pr = h2_problem(pl, [Output.from_text(pl, "q_s", "q_s")])
+>>> pr = _example("q_s")   # the appendix quarter car, one output (set up once, below)
 >>> round(output_norms(pr, np.zeros((1, 4)))["objective"], 6) > 0
 True
 """
@@ -27,15 +24,21 @@ if TYPE_CHECKING:
     from bondpbc.designs.h2_problem import H2Problem
 
 
+def _example(output: str) -> H2Problem:
+    """The examples' problem: the appendix quarter car with the one output state ``output``."""
+    from bondpbc.cases.suspension import plant
+    from bondpbc.designs.h2_problem import Output, h2_problem
+
+    pl = plant("appendix")
+    return h2_problem(pl, [Output.from_text(pl, output, output)])
+
+
 def closed_loop(problem: H2Problem, K: np.ndarray) -> np.ndarray:
     """``Aa + Ga K P``: the augmented closed loop of the plant-state feedback ``u = K x``.
 
     Examples
     --------
-    >>> from bondpbc.cases.suspension import plant
-    >>> from bondpbc.designs.h2_problem import Output, h2_problem
-    >>> pl = plant("appendix")
-    >>> pr = h2_problem(pl, [Output.from_text(pl, "q_s", "q_s")])
+    >>> pr = _example("q_s")
     >>> closed_loop(pr, np.zeros((1, 4))).shape
     (4, 4)
     """
@@ -53,10 +56,7 @@ def gramian(problem: H2Problem, K: np.ndarray) -> np.ndarray:
 
     Examples
     --------
-    >>> from bondpbc.cases.suspension import plant
-    >>> from bondpbc.designs.h2_problem import Output, h2_problem
-    >>> pl = plant("appendix")
-    >>> pr = h2_problem(pl, [Output.from_text(pl, "q_s", "q_s")])
+    >>> pr = _example("q_s")
     >>> bool(np.all(np.linalg.eigvalsh(gramian(pr, np.zeros((1, 4)))) > -1e-12))
     True
     """
@@ -79,10 +79,7 @@ def output_norms(problem: H2Problem, K: np.ndarray) -> dict[str, float]:
 
     Examples
     --------
-    >>> from bondpbc.cases.suspension import plant
-    >>> from bondpbc.designs.h2_problem import Output, h2_problem
-    >>> pl = plant("appendix")
-    >>> pr = h2_problem(pl, [Output.from_text(pl, "q_t", "q_t")])
+    >>> pr = _example("q_t")
     >>> sorted(output_norms(pr, np.zeros((1, 4))))
     ['Vc', 'objective', 'q_t']
     """
