@@ -23,10 +23,13 @@ structures solved.
 ``search_evaluate_one``: 200 calls of the optimisers' single-candidate path
 (``_Runner.evaluate_one``: Lyapunov design, numeric certificate, the closed loop on all
 10 scenarios of quarter_car_comfort, score, penalty) at gains within 5 % of the
-H2-optimal one.  Baseline: the same calls with the general-size kernel
-(``Evaluator.evaluate(general=True)``, the evaluator before the fixed-size kernel).
-Second baseline: the scalar fixed-size kernel (``kernel="fixed"``, the evaluator before
-the lane kernel).  ``annotate`` adds the milliseconds per evaluation.
+H2-optimal one, on a runner holding the evaluator (the lean path: one-gain certificate,
+the kernel's stages, the compiled penalised cost; a tree without it runs its own path).
+Baselines: the batched path of the same calls (``certify`` of the family's matrices,
+``evaluate``, ``score``, ``penalised``: the path before the lean one, the same values);
+the general-size kernel (``Evaluator.evaluate(general=True)``, the evaluator before the
+fixed-size kernel); the scalar fixed-size kernel (``kernel="fixed"``, the evaluator
+before the lane kernel).  ``annotate`` adds the milliseconds per evaluation.
 
 ``search_bundled_fresh``: ``run_search(load_problem("quarter_car_comfort"))`` in a fresh
 interpreter (imports, set-up, the edit structures derived by forked workers, the search):
@@ -171,15 +174,21 @@ def _eval_setup() -> None:
     ev = Evaluator.for_plant(p.plant, p.scenarios, p.dt, (-1.0, 1.0))
     K0 = np.asarray(h2_optimal("appendix", SuspensionLimits(1.0, 1 / 3, 0.08)).K).ravel()
     rng = np.random.default_rng(0)
+    try:
+        lean = _Runner(p, ev.evaluate, evaluator=ev)  # type: ignore[call-arg]
+    except TypeError:  # a tree before the lean path
+        lean = _Runner(p, ev.evaluate)
     _STATE["eval"] = (
-        _Runner(p, ev.evaluate),
+        lean,
         _Runner(p, lambda K: ev.evaluate(K, general=True)),
         StateFeedbackFamily(linear_plant(p.plant)),
         K0 * (1.0 + 0.05 * rng.standard_normal((N_EVAL, K0.size))),
         _Runner(p, lambda K: ev.evaluate(K, kernel="fixed")),
+        ev,
     )
     _evaluate_one(0)
     _evaluate_one(1)  # compile the kernels, untimed
+    _batched_path()
     with contextlib.suppress(TypeError):  # a tree before the lane kernel: no kernel=
         _evaluate_one(3)
 
@@ -190,6 +199,23 @@ def _evaluate_one(which: int) -> float:
     total = 0.0
     for th in thetas:
         total += runner.evaluate_one(fam, th)
+    return total
+
+
+def _batched_path() -> float:
+    """The same calls by the batched path (the optimisers' path before the lean one)."""
+    from bondpbc.search.families import certify
+
+    runner, _, fam, thetas, _, ev = _STATE["eval"]
+    total = 0.0
+    for th in thetas:
+        K, Jd, Rd, Pd = fam.matrices(th[None])
+        cert = certify(runner.lp, K, Jd, Rd, Pd)
+        if not cert.holds[0]:
+            total += 1e6
+            continue
+        total += runner.penalised(runner.score(K, ev.evaluate(K), cert.eigenvalues)[0])
+    _STATE["batched_total"] = total
     return total
 
 
@@ -252,6 +278,11 @@ def cases() -> list[Case]:
             setup=_eval_setup,
             baselines=(
                 Baseline(
+                    "batched path: certify, evaluate, score, penalised (before the lean one)",
+                    _batched_path,
+                    repeat=3,
+                ),
+                Baseline(
                     "general-size kernel (the evaluator before the fixed-size one)",
                     lambda: _evaluate_one(1),
                     repeat=3,
@@ -306,7 +337,9 @@ def annotate(records: list[dict[str, Any]]) -> list[str]:
             line = f"search_evaluate_one: {rec['ms_per_evaluation']} ms per evaluation"
             if rec.get("baseline_seconds"):
                 rec["baseline_ms_per_evaluation"] = round(1e3 * rec["baseline_seconds"] / N_EVAL, 3)
-                line += f" (general kernel {rec['baseline_ms_per_evaluation']} ms)"
+                line += f" ({rec.get('baseline')}: {rec['baseline_ms_per_evaluation']} ms)"
+            if "batched_total" in _STATE:  # the lean and the batched path: the same costs
+                rec["same_total_as_batched_path"] = _evaluate_one(0) == _STATE["batched_total"]
             out.append(line)
             continue
         if rec.get("case") != "search_quarter_car" or not rec.get("seconds"):
