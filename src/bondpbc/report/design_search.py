@@ -259,7 +259,7 @@ def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None)
     True
     """
     from bondpbc.errors import BondPBCError
-    from bondpbc.search.engine import warm
+    from bondpbc.search.engine import warm, warm_optimisers
     from bondpbc.search.generators import edit_structures, thesis_family
     from bondpbc.search.structures import cache_size, default_workers
 
@@ -271,6 +271,7 @@ def prepare(problems: Sequence[DesignProblem | str], workers: int | None = None)
                 if g.kind == "edits":
                     edit_structures(p.plant, g, workers or default_workers())
             warm(p)  # inputs, Wk filter, kernels, the H2 start: inherited by the workers
+            warm_optimisers(p)  # the optimisers' compiled cost, loaded once for the workers
         except BondPBCError:
             continue
     return cache_size()

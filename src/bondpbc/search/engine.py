@@ -52,7 +52,7 @@ from bondpbc.search.problem import (
 from bondpbc.search.result import Candidate, SearchResult
 from bondpbc.search.structures import default_workers
 
-__all__ = ["run_search", "warm"]
+__all__ = ["run_search", "warm", "warm_optimisers"]
 
 from bondpbc.search.generators import GENERATORS, thesis_family
 from bondpbc.search.runner import _Batch, _Runner
@@ -156,6 +156,32 @@ def warm(problem: DesignProblem | str) -> float:
     if "h2_optimal" in kinds:
         h2_bounds_gain(prob)
         output_norms(h2_comfort_problem(prob.parameter_set), K)
+    return time.process_time() - t0
+
+
+def warm_optimisers(problem: DesignProblem | str) -> float:
+    """Load (or compile) what the optimisers' lean path runs: once per process.
+
+    One cost of the passive gain through :meth:`bondpbc.search.runner._Runner.lazy_cost`
+    with the problem's evaluator: the compiled penalised cost
+    (:func:`bondpbc.search._score.penalised_raw`, from numba's cache or compiled) and the
+    one-gain certificate.  A process that forks its searches calls it first (after
+    :func:`warm`), so that no worker compiles it again.  Returns the CPU seconds spent.
+
+    Examples
+    --------
+    >>> warm_optimisers("quarter_car_comfort") >= 0.0
+    True
+    """
+    t0 = time.process_time()
+    prob = problem if isinstance(problem, DesignProblem) else load_problem(problem)
+    from bondpbc.search.problem import FrictionDraws
+
+    if any(isinstance(s, FrictionDraws) for s in prob.scenarios):
+        return time.process_time() - t0
+    ev = Evaluator.for_plant(prob.plant, prob.scenarios, prob.dt, _saturation(prob))
+    r = _Runner(prob, ev.evaluate, evaluator=ev)
+    r.lazy_cost(StateFeedbackFamily(r.lp), np.zeros(r.lp.A.shape[0]))
     return time.process_time() - t0
 
 
