@@ -37,10 +37,17 @@ interpreter (imports, set-up, the edit structures derived by forked workers, the
 workers (``children_cpu_seconds``) and the best objective.  Target (issue 11): <= 3.5 s
 CPU.  Run the bench with another tree on ``PYTHONPATH`` for the old path's figure.
 
+``search_task_forked``: each bundled search (``report.design_search.search_task``) in a
+process forked after ``prepare`` (as the report runs them; the set-up untimed):
+``annotate`` adds each search's CPU seconds in its process (``cpu_seconds``, the target
+of issue 11's searches: <= 2 s each) and its best objective.  Run the bench with another
+tree on ``PYTHONPATH`` for the old path's figures.
+
 Examples
 --------
->>> [c.name for c in cases()]
-['search_bundled_fresh', 'search_quarter_car', 'search_edit_structures', 'search_evaluate_one']
+>>> [c.name for c in cases()]  # doctest: +NORMALIZE_WHITESPACE
+['search_bundled_fresh', 'search_quarter_car', 'search_edit_structures',
+ 'search_evaluate_one', 'search_task_forked']
 """
 
 from __future__ import annotations
@@ -242,6 +249,41 @@ def _fresh(name: str = "quarter_car_comfort") -> None:
     _STATE.setdefault("fresh", []).append(json.loads(out.stdout.strip().splitlines()[-1]))
 
 
+def _forked_setup() -> None:
+    from bondpbc.report.design_search import SEARCH_PROBLEMS, prepare
+
+    prepare(SEARCH_PROBLEMS)
+
+
+def _forked() -> None:
+    """Each bundled search in a forked child; its CPU seconds and best objective."""
+    import json
+    import os
+    import time
+
+    from bondpbc.report.design_search import SEARCH_PROBLEMS, search_task
+
+    got = {}
+    for name in SEARCH_PROBLEMS:
+        r, w = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: one search, its CPU, then exit without cleanup
+            os.close(r)
+            t0 = time.process_time()
+            out = search_task(name)
+            msg = [time.process_time() - t0, out["rows"][0]["objectives"][out["primary"]]]
+            os.write(w, json.dumps(msg).encode())
+            os._exit(0)
+        os.close(w)
+        data = b""
+        while chunk := os.read(r, 65536):
+            data += chunk
+        os.close(r)
+        os.waitpid(pid, 0)
+        got[name] = json.loads(data)
+    _STATE["forked"] = got
+
+
 def cases() -> list[Case]:
     """The search cases."""
     return [
@@ -297,6 +339,13 @@ def cases() -> list[Case]:
             target_ratio=1.5,
             repeat=3,
         ),
+        Case(
+            "search_task_forked",
+            run=_forked,
+            setup=_forked_setup,
+            target="<= 2 s CPU per bundled search (issue 11; see cpu_seconds)",
+            repeat=1,
+        ),
     ]
 
 
@@ -312,6 +361,15 @@ def annotate(records: list[dict[str, Any]]) -> list[str]:
     out = []
     n = N_RANDOM + N_H2
     for rec in records:
+        if rec.get("case") == "search_task_forked" and _STATE.get("forked"):
+            got = _STATE["forked"]
+            rec["cpu_seconds"] = {k: round(v[0], 3) for k, v in got.items()}
+            rec["best_objective"] = {k: v[1] for k, v in got.items()}
+            out.append(
+                "search_task_forked: "
+                + ", ".join(f"{k} {v[0]:.2f} s CPU (best {v[1]:.6g})" for k, v in got.items())
+            )
+            continue
         if rec.get("case") == "search_bundled_fresh" and _STATE.get("fresh"):
             f = _STATE["fresh"][-1]
             rec["cpu_seconds"] = round(f["cpu"], 2)
