@@ -5,7 +5,10 @@ at commit 0342577 (before edit structures were derived once and shared), by
 ``run_search(name, progress=False)`` on each bundled problem: the counts, the best
 designs (names, parameters, gains, objectives), the baselines, which edit sets are
 incompatible and which edit candidates are certified.  The search here runs both
-problems in one process, so the second finds every edit structure derived.
+problems in one process, so the second finds every edit structure derived.  The
+optimisers' lean path (scipy's Nelder-Mead steps with lazy trial points, the one-gain
+certificate, the compiled penalised cost; ``tests/test_search_lazy.py``) gives these
+figures unchanged: no figure moved, so no new reference was recorded.
 """
 
 from __future__ import annotations
