@@ -23,10 +23,13 @@ structures solved.
 ``search_evaluate_one``: 200 calls of the optimisers' single-candidate path
 (``_Runner.evaluate_one``: Lyapunov design, numeric certificate, the closed loop on all
 10 scenarios of quarter_car_comfort, score, penalty) at gains within 5 % of the
-H2-optimal one.  Baseline: the same calls with the general-size kernel
-(``Evaluator.evaluate(general=True)``, the evaluator before the fixed-size kernel).
-Second baseline: the scalar fixed-size kernel (``kernel="fixed"``, the evaluator before
-the lane kernel).  ``annotate`` adds the milliseconds per evaluation.
+H2-optimal one, on a runner holding the evaluator (the lean path: one-gain certificate,
+the kernel's stages, the compiled penalised cost; a tree without it runs its own path).
+Baselines: the batched path of the same calls (``certify`` of the family's matrices,
+``evaluate``, ``score``, ``penalised``: the path before the lean one, the same values);
+the general-size kernel (``Evaluator.evaluate(general=True)``, the evaluator before the
+fixed-size kernel); the scalar fixed-size kernel (``kernel="fixed"``, the evaluator
+before the lane kernel).  ``annotate`` adds the milliseconds per evaluation.
 
 ``search_bundled_fresh``: ``run_search(load_problem("quarter_car_comfort"))`` in a fresh
 interpreter (imports, set-up, the edit structures derived by forked workers, the search):
@@ -34,10 +37,17 @@ interpreter (imports, set-up, the edit structures derived by forked workers, the
 workers (``children_cpu_seconds``) and the best objective.  Target (issue 11): <= 3.5 s
 CPU.  Run the bench with another tree on ``PYTHONPATH`` for the old path's figure.
 
+``search_task_forked``: each bundled search (``report.design_search.search_task``) in a
+process forked after ``prepare`` (as the report runs them; the set-up untimed):
+``annotate`` adds each search's CPU seconds in its process (``cpu_seconds``, the target
+of issue 11's searches: <= 2 s each) and its best objective.  Run the bench with another
+tree on ``PYTHONPATH`` for the old path's figures.
+
 Examples
 --------
->>> [c.name for c in cases()]
-['search_bundled_fresh', 'search_quarter_car', 'search_edit_structures', 'search_evaluate_one']
+>>> [c.name for c in cases()]  # doctest: +NORMALIZE_WHITESPACE
+['search_bundled_fresh', 'search_quarter_car', 'search_edit_structures',
+ 'search_evaluate_one', 'search_task_forked']
 """
 
 from __future__ import annotations
@@ -171,15 +181,21 @@ def _eval_setup() -> None:
     ev = Evaluator.for_plant(p.plant, p.scenarios, p.dt, (-1.0, 1.0))
     K0 = np.asarray(h2_optimal("appendix", SuspensionLimits(1.0, 1 / 3, 0.08)).K).ravel()
     rng = np.random.default_rng(0)
+    try:
+        lean = _Runner(p, ev.evaluate, evaluator=ev)  # type: ignore[call-arg]
+    except TypeError:  # a tree before the lean path
+        lean = _Runner(p, ev.evaluate)
     _STATE["eval"] = (
-        _Runner(p, ev.evaluate),
+        lean,
         _Runner(p, lambda K: ev.evaluate(K, general=True)),
         StateFeedbackFamily(linear_plant(p.plant)),
         K0 * (1.0 + 0.05 * rng.standard_normal((N_EVAL, K0.size))),
         _Runner(p, lambda K: ev.evaluate(K, kernel="fixed")),
+        ev,
     )
     _evaluate_one(0)
     _evaluate_one(1)  # compile the kernels, untimed
+    _batched_path()
     with contextlib.suppress(TypeError):  # a tree before the lane kernel: no kernel=
         _evaluate_one(3)
 
@@ -190,6 +206,23 @@ def _evaluate_one(which: int) -> float:
     total = 0.0
     for th in thetas:
         total += runner.evaluate_one(fam, th)
+    return total
+
+
+def _batched_path() -> float:
+    """The same calls by the batched path (the optimisers' path before the lean one)."""
+    from bondpbc.search.families import certify
+
+    runner, _, fam, thetas, _, ev = _STATE["eval"]
+    total = 0.0
+    for th in thetas:
+        K, Jd, Rd, Pd = fam.matrices(th[None])
+        cert = certify(runner.lp, K, Jd, Rd, Pd)
+        if not cert.holds[0]:
+            total += 1e6
+            continue
+        total += runner.penalised(runner.score(K, ev.evaluate(K), cert.eigenvalues)[0])
+    _STATE["batched_total"] = total
     return total
 
 
@@ -214,6 +247,41 @@ def _fresh(name: str = "quarter_car_comfort") -> None:
         [sys.executable, "-c", _FRESH, name], capture_output=True, text=True, check=True
     )
     _STATE.setdefault("fresh", []).append(json.loads(out.stdout.strip().splitlines()[-1]))
+
+
+def _forked_setup() -> None:
+    from bondpbc.report.design_search import SEARCH_PROBLEMS, prepare
+
+    prepare(SEARCH_PROBLEMS)
+
+
+def _forked() -> None:
+    """Each bundled search in a forked child; its CPU seconds and best objective."""
+    import json
+    import os
+    import time
+
+    from bondpbc.report.design_search import SEARCH_PROBLEMS, search_task
+
+    got = {}
+    for name in SEARCH_PROBLEMS:
+        r, w = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the child: one search, its CPU, then exit without cleanup
+            os.close(r)
+            t0 = time.process_time()
+            out = search_task(name)
+            msg = [time.process_time() - t0, out["rows"][0]["objectives"][out["primary"]]]
+            os.write(w, json.dumps(msg).encode())
+            os._exit(0)
+        os.close(w)
+        data = b""
+        while chunk := os.read(r, 65536):
+            data += chunk
+        os.close(r)
+        os.waitpid(pid, 0)
+        got[name] = json.loads(data)
+    _STATE["forked"] = got
 
 
 def cases() -> list[Case]:
@@ -252,6 +320,11 @@ def cases() -> list[Case]:
             setup=_eval_setup,
             baselines=(
                 Baseline(
+                    "batched path: certify, evaluate, score, penalised (before the lean one)",
+                    _batched_path,
+                    repeat=3,
+                ),
+                Baseline(
                     "general-size kernel (the evaluator before the fixed-size one)",
                     lambda: _evaluate_one(1),
                     repeat=3,
@@ -265,6 +338,13 @@ def cases() -> list[Case]:
             target=">= 1.5x the general kernel per optimiser evaluation",
             target_ratio=1.5,
             repeat=3,
+        ),
+        Case(
+            "search_task_forked",
+            run=_forked,
+            setup=_forked_setup,
+            target="<= 2 s CPU per bundled search (issue 11; see cpu_seconds)",
+            repeat=1,
         ),
     ]
 
@@ -281,6 +361,15 @@ def annotate(records: list[dict[str, Any]]) -> list[str]:
     out = []
     n = N_RANDOM + N_H2
     for rec in records:
+        if rec.get("case") == "search_task_forked" and _STATE.get("forked"):
+            got = _STATE["forked"]
+            rec["cpu_seconds"] = {k: round(v[0], 3) for k, v in got.items()}
+            rec["best_objective"] = {k: v[1] for k, v in got.items()}
+            out.append(
+                "search_task_forked: "
+                + ", ".join(f"{k} {v[0]:.2f} s CPU (best {v[1]:.6g})" for k, v in got.items())
+            )
+            continue
         if rec.get("case") == "search_bundled_fresh" and _STATE.get("fresh"):
             f = _STATE["fresh"][-1]
             rec["cpu_seconds"] = round(f["cpu"], 2)
@@ -306,7 +395,9 @@ def annotate(records: list[dict[str, Any]]) -> list[str]:
             line = f"search_evaluate_one: {rec['ms_per_evaluation']} ms per evaluation"
             if rec.get("baseline_seconds"):
                 rec["baseline_ms_per_evaluation"] = round(1e3 * rec["baseline_seconds"] / N_EVAL, 3)
-                line += f" (general kernel {rec['baseline_ms_per_evaluation']} ms)"
+                line += f" ({rec.get('baseline')}: {rec['baseline_ms_per_evaluation']} ms)"
+            if "batched_total" in _STATE:  # the lean and the batched path: the same costs
+                rec["same_total_as_batched_path"] = _evaluate_one(0) == _STATE["batched_total"]
             out.append(line)
             continue
         if rec.get("case") != "search_quarter_car" or not rec.get("seconds"):

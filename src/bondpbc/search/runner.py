@@ -11,22 +11,26 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bondpbc.errors import ParameterError
+from bondpbc.search._score import penalised_raw
 from bondpbc.search.families import (
     LinearPlant,
+    StateFeedbackFamily,
     certify,
     linear_plant,
 )
 from bondpbc.search.problem import (
-    Constraint,
     DesignProblem,
-    Objective,
 )
 from bondpbc.search.result import Candidate
+from bondpbc.search.single import certify_gain
+
+if TYPE_CHECKING:
+    from bondpbc.search.evaluate import Evaluator
 
 __all__ = ["PENALTY"]
 
@@ -50,11 +54,14 @@ class _Runner:
         problem: DesignProblem,
         simulate: Callable[[np.ndarray], dict[str, np.ndarray]],
         workers: int = 1,
+        evaluator: Evaluator | None = None,
     ):
         self.problem = problem
         self.workers = workers  # processes for symbolic derivations (structures)
         self.lp: LinearPlant = linear_plant(problem.plant)
         self.simulate = simulate
+        # the local evaluator (``simulate`` is its evaluate): the optimisers' lean path
+        self.evaluator = evaluator
         self.rows: list[Candidate] = []
         self.failures: list[dict[str, str]] = []
         self.enumerated = 0
@@ -62,14 +69,6 @@ class _Runner:
         g = [s.group for s in problem.scenarios]
         self.masks = {grp: np.array([x == grp for x in g]) for grp in problem.groups}
         self._masks_over: dict[tuple[str, ...], np.ndarray] = {}
-        items: list[Objective | Constraint] = [*problem.objectives, *problem.constraints]
-        for o in items:
-            missing = [grp for grp in o.over if grp not in self.masks]
-            if missing:
-                raise ParameterError(
-                    f"problem '{problem.name}': {o.metric} is taken over scenario groups "
-                    f"{missing}, which have no scenarios (groups: {list(problem.groups)})"
-                )
 
     # -------------------------------------------------------------- scoring
     def _over(self, over: tuple[str, ...]) -> np.ndarray:
@@ -181,8 +180,91 @@ class _Runner:
 
     def evaluate_one(self, fam: Any, theta: np.ndarray) -> float:
         """Penalised objective of one ``theta`` (optimisers), without recording it."""
-        K, Jd, Rd, Pd = fam.matrices(np.atleast_2d(theta))
-        cert = certify(self.lp, K, Jd, Rd, Pd)
-        if not cert.holds[0]:
+        return self.lazy_cost(fam, theta)
+
+    def lazy_cost(
+        self,
+        fam: Any,
+        theta: np.ndarray,
+        above: float = math.inf,
+        objective: Callable[[np.ndarray], float] | None = None,
+    ) -> float:
+        """The penalised cost of one ``theta`` (with ``objective``: that function of
+        ``K`` as the primary objective) exactly when it is at most ``above``; else
+        possibly a lower bound of it that exceeds ``above``
+        (:func:`bondpbc.search.neldermead.nelder_mead`).
+
+        The certificate first (:func:`bondpbc.search.single.certify_gain` for a plain
+        state feedback, the batched one otherwise: the same verdict); then the bound
+        before each stage of the local evaluator's simulation
+        (:attr:`bondpbc.search.evaluate.Evaluator.stages`, shortest first): the
+        objective given (it needs no simulation) with no penalty, then
+        :func:`bondpbc.search._score.penalised_raw` of the scenarios simulated so far (a
+        lower bound; with every scenario, :meth:`penalised` of :meth:`score`, to the
+        bit).  Without a local quarter-car evaluator: :meth:`penalised` of
+        :meth:`score` of ``simulate``.
+        """
+        if type(fam) is StateFeedbackFamily:  # theta is K
+            K = np.atleast_2d(np.asarray(theta, dtype=float))
+            holds, eig = certify_gain(self.lp, K[0])
+        else:
+            K, Jd, Rd, Pd = fam.matrices(np.atleast_2d(theta))
+            cert = certify(self.lp, K, Jd, Rd, Pd)
+            holds, eig = bool(cert.holds[0]), cert.eigenvalues
+        if not holds:
             return 1e6
-        return self.penalised(self.score(K, self.simulate(K), cert.eigenvalues)[0])
+        f = math.nan
+        if objective is not None:
+            f = objective(K)
+            if not math.isfinite(f):
+                return 1e6
+            if f > above:
+                return f
+        ev = self.evaluator
+        if ev is None or not ev.lanes_for(K):  # the general path, exactly the old one
+            sc = self.score(K, self.simulate(K), eig)[0]
+            if objective is not None:
+                sc["objectives"][self.problem.primary.metric] = f
+            return self.penalised(sc)
+        zeta = 0.0
+        if self._spec[-1]:  # a damping-ratio limit: as score computes it
+            zeta = float((-eig.real / np.maximum(np.abs(eig), 1e-300)).min(axis=1)[0])
+        raw = np.zeros((1, len(self.problem.scenarios), ev.raw_width))
+        prim, prim_idx, cons, limits, ptr, idx, _ = self._spec
+        T = ev.durations
+        for blocks, done in ev.stages:
+            ev.run_stage(K, raw, blocks)
+            v = penalised_raw(
+                raw, 0, ev.dt, T, done, f, prim, prim_idx, cons, limits, ptr, idx, zeta, PENALTY
+            )
+            if v > above or done.all():
+                return float(v)
+        raise AssertionError("the last stage simulates every scenario")
+
+    @cached_property
+    def _spec(self) -> tuple[Any, ...]:
+        """:meth:`penalised` as arrays for :func:`bondpbc.search._score.penalised_raw`."""
+        from bondpbc.search.evaluate import raw_column
+
+        def where(over: tuple[str, ...]) -> np.ndarray:
+            return np.flatnonzero(self._over(over)).astype(np.int64)
+
+        pr = self.problem.primary
+        col, rms = raw_column(pr.metric)
+        prim = np.array([col, rms, pr.aggregate == "mean"], dtype=np.int64)
+        cons = np.zeros((len(self.problem.constraints), 3), dtype=np.int64)
+        limits = np.zeros(len(self.problem.constraints))
+        ptr = [0]
+        idx: list[np.ndarray] = []
+        damping = False
+        for k, c in enumerate(self.problem.constraints):
+            if c.metric == "min_damping_ratio":
+                cons[k] = (-1, 0, c.bound == "max")
+                damping = True
+            else:
+                cons[k] = (*raw_column(c.metric), c.bound == "max")
+                idx.append(where(c.over))
+            limits[k] = c.limit
+            ptr.append(ptr[-1] + (len(idx[-1]) if cons[k, 0] >= 0 else 0))
+        flat = np.concatenate(idx) if idx else np.zeros(0, dtype=np.int64)
+        return (prim, where(pr.over), cons, limits, np.array(ptr, np.int64), flat, damping)
