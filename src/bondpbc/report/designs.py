@@ -31,6 +31,7 @@ __all__ = [
     "design_task",
     "holding_specs",
     "numeric_law",
+    "preload",
     "run_designs",
     "submit_designs",
 ]
@@ -208,9 +209,46 @@ def submit_designs(
     True
     """
     items = _items(names)
+    preload([source for _, source in items])
     for label, source in items:
         pool.submit(Task(f"design:{label}", design_task, (source,), timeout=timeout))
     return [label for label, _ in items]
+
+
+def _needs_cvxpy(source: Any) -> bool:
+    """Whether the engine will import cvxpy for this spec (LMI synthesis); False for a
+    spec that does not load (its worker reports why)."""
+    from bondpbc.designs.methods import LMISynthesis
+    from bondpbc.errors import BondPBCError
+
+    try:
+        spec = load_spec(source) if isinstance(source, str) else source
+    except (BondPBCError, OSError):
+        return False
+    return isinstance(spec.method, LMISynthesis)
+
+
+def preload(sources: Sequence[Any]) -> None:
+    """Build here, once, what each design worker would otherwise build for itself.
+
+    The workers are forked from this process when they start, so what it holds then is
+    theirs at no cost: the unit registry (pint; every model with units parses them, 0.55
+    CPU s per process, measured) and, when two or more of ``sources`` (spec names or
+    ``DesignSpec`` s) use it, cvxpy (0.5 CPU s per import).  Nothing about the designs
+    is computed here.
+
+    Examples
+    --------
+    >>> preload(["quarter_car_es"])
+    >>> from bondpbc.expr.quantity import registry
+    >>> registry.cache_info().currsize
+    1
+    """
+    from bondpbc.expr.quantity import registry
+
+    registry()
+    if sum(_needs_cvxpy(s) for s in sources) >= 2:
+        import cvxpy  # noqa: F401
 
 
 def collect_designs(pool: TaskPool, labels: Sequence[str]) -> list[DesignOutcome]:
