@@ -15,6 +15,7 @@ Examples
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -59,11 +60,44 @@ def _resolve_plant_any(spec: DesignSpec) -> tuple[PHSystem, Any]:
         return to_ph(plant), plant
     if isinstance(plant, str):
         from bondpbc.bondgraph import load_model
+        from bondpbc.bondgraph.library import resolve
 
-        loaded = load_model(plant)
-        ph = to_ph(loaded)
-        return ph, (loaded if isinstance(loaded, BondGraph) else None)
+        path = resolve(plant)  # an unknown name: the error load_model gives
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError):  # load_model says why
+            loaded = load_model(plant)
+            return to_ph(loaded), (loaded if isinstance(loaded, BondGraph) else None)
+        return _plant_of_file(text, str(path))
     raise DesignError(f"plant must be a PHSystem, a BondGraph or a model name, not {plant!r}")
+
+
+@lru_cache(maxsize=32)
+def _plant_of_file(text: str, path: str) -> tuple[PHSystem, Any]:
+    """``to_ph`` of the model file ``path`` whose content is ``text``, and its bond graph:
+    derived once per process for each content (the results are immutable), so that
+    designs on one plant -- and design workers forked after :func:`plant_of` -- share it."""
+    from bondpbc.bondgraph.fileformat import loads_model
+    from bondpbc.bondgraph.graph import BondGraph
+    from bondpbc.ph.from_bondgraph import to_ph
+
+    loaded = loads_model(text, path=path)
+    return to_ph(loaded), (loaded if isinstance(loaded, BondGraph) else None)
+
+
+def plant_of(spec: DesignSpec) -> tuple[PHSystem, Any]:
+    """The spec's PH plant and, when known, its bond graph, as :func:`design` derives them
+    (a model name: loaded once per process for each content of its file).
+
+    Examples
+    --------
+    >>> from bondpbc.designs import load_spec
+    >>> a, _ = plant_of(load_spec("quarter_car_es"))
+    >>> b, _ = plant_of(load_spec("quarter_car_lmi"))
+    >>> a is b, a.n
+    (True, 4)
+    """
+    return _resolve_plant_any(spec)
 
 
 def _matrix(value: MatrixLike, n: int, what: str, names: Mapping[str, sp.Symbol]) -> sp.Matrix:

@@ -57,6 +57,7 @@ from bondpbc.designs._structure import _check_structure as _check_structure
 from bondpbc.designs._structure import _matrix as _matrix
 from bondpbc.designs._structure import _resolve_plant, _structure
 from bondpbc.designs._structure import _resolve_plant_any as _resolve_plant_any
+from bondpbc.designs._structure import plant_of as plant_of
 from bondpbc.designs.annihilator import control_columns, left_annihilator, left_inverse
 from bondpbc.designs.energy import added_energy, invariant_names, scalar
 from bondpbc.designs.feedthrough import feedthrough_checks, state_plant, with_port_feedthrough

@@ -21,6 +21,8 @@ from typing import Any
 
 from bondpbc.bondgraph.library import list_models
 from bondpbc.designs import design, load_spec
+from bondpbc.designs.methods import LMISynthesis
+from bondpbc.errors import BondPBCError
 from bondpbc.report.tasks import Task, TaskPool
 
 __all__ = [
@@ -215,17 +217,12 @@ def submit_designs(
     return [label for label, _ in items]
 
 
-def _needs_cvxpy(source: Any) -> bool:
-    """Whether the engine will import cvxpy for this spec (LMI synthesis); False for a
-    spec that does not load (its worker reports why)."""
-    from bondpbc.designs.methods import LMISynthesis
-    from bondpbc.errors import BondPBCError
-
+def _spec_or_none(source: Any) -> Any:
+    """The spec (a name loaded), or None when it does not load (its worker says why)."""
     try:
-        spec = load_spec(source) if isinstance(source, str) else source
+        return load_spec(source) if isinstance(source, str) else source
     except (BondPBCError, OSError):
-        return False
-    return isinstance(spec.method, LMISynthesis)
+        return None
 
 
 def preload(sources: Sequence[Any]) -> None:
@@ -233,9 +230,11 @@ def preload(sources: Sequence[Any]) -> None:
 
     The workers are forked from this process when they start, so what it holds then is
     theirs at no cost: the unit registry (pint; every model with units parses them, 0.55
-    CPU s per process, measured) and, when two or more of ``sources`` (spec names or
-    ``DesignSpec`` s) use it, cvxpy (0.5 CPU s per import).  Nothing about the designs
-    is computed here.
+    CPU s per process, measured), the modules the engine imports on first use, each
+    plant named by ``sources`` (spec names or ``DesignSpec`` s; ``to_ph`` once per
+    model, not once per spec: :func:`bondpbc.designs.engine.plant_of`) and, when two or
+    more of them use it, cvxpy (0.5 CPU s per import).  Nothing of a design is computed
+    here.
 
     Examples
     --------
@@ -244,10 +243,21 @@ def preload(sources: Sequence[Any]) -> None:
     >>> registry.cache_info().currsize
     1
     """
+    import bondpbc.designs.authority
+    import bondpbc.designs.jet
+    import bondpbc.designs.local
+    import bondpbc.designs.numeval  # noqa: F401  (imported by the engine on first use)
+    from bondpbc.designs.engine import plant_of
     from bondpbc.expr.quantity import registry
 
     registry()
-    if sum(_needs_cvxpy(s) for s in sources) >= 2:
+    specs = [_spec_or_none(s) for s in sources]
+    for name in sorted({s.plant for s in specs if s is not None and isinstance(s.plant, str)}):
+        try:
+            plant_of(next(s for s in specs if s is not None and s.plant == name))
+        except BondPBCError:  # the worker of that spec reports it
+            continue
+    if sum(s is not None and isinstance(s.method, LMISynthesis) for s in specs) >= 2:
         import cvxpy  # noqa: F401
 
 
