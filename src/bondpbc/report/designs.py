@@ -14,6 +14,7 @@ True
 
 from __future__ import annotations
 
+import importlib
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -211,9 +212,18 @@ def submit_designs(
     True
     """
     items = _items(names)
-    preload([source for _, source in items])
+    specs = preload([source for _, source in items])
+    # cvxpy (0.5 CPU s an import) once here for two or more LMI specs: before queueing
+    # when one of them starts at once, else while the first specs run (the later ones
+    # start from this process when it next calls the pool: after the import)
+    lmi = [i for i, s in enumerate(specs) if isinstance(getattr(s, "method", None), LMISynthesis)]
+    early = len(lmi) >= 2 and lmi[0] < pool.workers
+    if early:
+        importlib.import_module("cvxpy")
     for label, source in items:
         pool.submit(Task(f"design:{label}", design_task, (source,), timeout=timeout))
+    if len(lmi) >= 2 and not early:
+        importlib.import_module("cvxpy")
     return [label for label, _ in items]
 
 
@@ -225,20 +235,21 @@ def _spec_or_none(source: Any) -> Any:
         return None
 
 
-def preload(sources: Sequence[Any]) -> None:
-    """Build here, once, what each design worker would otherwise build for itself.
+def preload(sources: Sequence[Any]) -> list[Any]:
+    """Build here, once, what each design worker would otherwise build for itself; the
+    specs back (None for a source that does not load: its worker reports why).
 
     The workers are forked from this process when they start, so what it holds then is
     theirs at no cost: the unit registry (pint; every model with units parses them, 0.55
-    CPU s per process, measured), the modules the engine imports on first use, each
+    CPU s per process, measured), the modules the engine imports on first use and each
     plant named by ``sources`` (spec names or ``DesignSpec`` s; ``to_ph`` once per
-    model, not once per spec: :func:`bondpbc.designs.engine.plant_of`) and, when two or
-    more of them use it, cvxpy (0.5 CPU s per import).  Nothing of a design is computed
-    here.
+    model, not once per spec: :func:`bondpbc.designs.engine.plant_of`).  Nothing of a
+    design is computed here.
 
     Examples
     --------
-    >>> preload(["quarter_car_es"])
+    >>> [s.name for s in preload(["quarter_car_es"])]
+    ['quarter_car_es']
     >>> from bondpbc.expr.quantity import registry
     >>> registry.cache_info().currsize
     1
@@ -257,8 +268,7 @@ def preload(sources: Sequence[Any]) -> None:
             plant_of(next(s for s in specs if s is not None and s.plant == name))
         except BondPBCError:  # the worker of that spec reports it
             continue
-    if sum(s is not None and isinstance(s.method, LMISynthesis) for s in specs) >= 2:
-        import cvxpy  # noqa: F401
+    return specs
 
 
 def collect_designs(pool: TaskPool, labels: Sequence[str]) -> list[DesignOutcome]:
