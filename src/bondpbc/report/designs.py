@@ -14,6 +14,7 @@ True
 
 from __future__ import annotations
 
+import importlib
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -21,6 +22,8 @@ from typing import Any
 
 from bondpbc.bondgraph.library import list_models
 from bondpbc.designs import design, load_spec
+from bondpbc.designs.methods import LMISynthesis
+from bondpbc.errors import BondPBCError
 from bondpbc.report.tasks import Task, TaskPool
 
 __all__ = [
@@ -31,6 +34,7 @@ __all__ = [
     "design_task",
     "holding_specs",
     "numeric_law",
+    "preload",
     "run_designs",
     "submit_designs",
 ]
@@ -208,9 +212,63 @@ def submit_designs(
     True
     """
     items = _items(names)
+    specs = preload([source for _, source in items])
+    # cvxpy (0.5 CPU s an import) once here for two or more LMI specs: before queueing
+    # when one of them starts at once, else while the first specs run (the later ones
+    # start from this process when it next calls the pool: after the import)
+    lmi = [i for i, s in enumerate(specs) if isinstance(getattr(s, "method", None), LMISynthesis)]
+    early = len(lmi) >= 2 and lmi[0] < pool.workers
+    if early:
+        importlib.import_module("cvxpy")
     for label, source in items:
         pool.submit(Task(f"design:{label}", design_task, (source,), timeout=timeout))
+    if len(lmi) >= 2 and not early:
+        importlib.import_module("cvxpy")
     return [label for label, _ in items]
+
+
+def _spec_or_none(source: Any) -> Any:
+    """The spec (a name loaded), or None when it does not load (its worker says why)."""
+    try:
+        return load_spec(source) if isinstance(source, str) else source
+    except (BondPBCError, OSError):
+        return None
+
+
+def preload(sources: Sequence[Any]) -> list[Any]:
+    """Build here, once, what each design worker would otherwise build for itself; the
+    specs back (None for a source that does not load: its worker reports why).
+
+    The workers are forked from this process when they start, so what it holds then is
+    theirs at no cost: the unit registry (pint; every model with units parses them, 0.55
+    CPU s per process, measured), the modules the engine imports on first use and each
+    plant named by ``sources`` (spec names or ``DesignSpec`` s; ``to_ph`` once per
+    model, not once per spec: :func:`bondpbc.designs.engine.plant_of`).  Nothing of a
+    design is computed here.
+
+    Examples
+    --------
+    >>> [s.name for s in preload(["quarter_car_es"])]
+    ['quarter_car_es']
+    >>> from bondpbc.expr.quantity import registry
+    >>> registry.cache_info().currsize
+    1
+    """
+    import bondpbc.designs.authority
+    import bondpbc.designs.jet
+    import bondpbc.designs.local
+    import bondpbc.designs.numeval  # noqa: F401  (imported by the engine on first use)
+    from bondpbc.designs.engine import plant_of
+    from bondpbc.expr.quantity import registry
+
+    registry()
+    specs = [_spec_or_none(s) for s in sources]
+    for name in sorted({s.plant for s in specs if s is not None and isinstance(s.plant, str)}):
+        try:
+            plant_of(next(s for s in specs if s is not None and s.plant == name))
+        except BondPBCError:  # the worker of that spec reports it
+            continue
+    return specs
 
 
 def collect_designs(pool: TaskPool, labels: Sequence[str]) -> list[DesignOutcome]:
