@@ -75,3 +75,19 @@ def test_spans_place_sections_and_tasks_on_one_time_line() -> None:
     assert 0.0 <= a < 0.05 <= b
     assert s >= 0.05 and e - s >= 0.1  # the task started after the first block ended
     assert b >= e  # the second block of "first" ran after the task
+
+
+def test_clock_calls_between_at_each_section_edge_and_poll_starts_queued_work() -> None:
+    with TaskPool(1) as pool:
+        calls: list[int] = []
+        c = Clock(between=lambda: (calls.append(1), pool.poll())[0])
+        pool.submit(Task("a", time.sleep, (0.1,)))
+        pool.submit(Task("b", abs, (-1,)))
+        with c.section("work here"):
+            time.sleep(0.4)  # "a" finishes meanwhile; "b" waits for a free worker
+        assert len(calls) == 2
+        assert "a" in pool.seconds()  # collected at the section's end, "b" started there
+        b0 = pool.spans(c.origin)  # "b" not finished yet or just now
+        got = pool.result("b")
+        assert got.value == 1 and got.started - c.origin <= c.spans["work here"][1] + 0.05
+        assert "a" in b0

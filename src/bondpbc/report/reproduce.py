@@ -257,8 +257,8 @@ def _compute_all(
     work: Path,
     search: Sequence[str | DesignProblem],
 ) -> tuple[dict[str, Any], list[str]]:
-    clock = Clock()
     with TaskPool() as pool:
+        clock = Clock(between=pool.poll)  # each section's edges start work on free workers
         bar.step("design engine, roads and search (workers)")
         with clock.section("queueing the workers"):
             # a first run: each group of compiled code compiled once, first, by one task
@@ -342,6 +342,7 @@ def _compute_all(
         workers = pool.seconds()
         workers_cpu = pool.cpu_seconds()
         spans = pool.spans(clock.origin)
+    clock.between = None  # the pool is closed
     with clock.section("tables, baselines and notes"):
         road = bl.ISO_ROAD
         data: dict[str, Any] = {

@@ -262,6 +262,23 @@ class TaskPool:
             for name, out in self._done.items()
         }
 
+    def poll(self) -> None:
+        """Collect the tasks that finished and start queued ones on the freed workers, now,
+        without waiting (call it between pieces of work done in this process: otherwise a
+        worker that finishes stays idle until the next ``submit`` or ``result``).
+
+        Examples
+        --------
+        >>> with TaskPool(1) as pool:
+        ...     pool.submit(Task("a", time.sleep, (0.1,)))
+        ...     pool.submit(Task("b", abs, (-1,)))
+        ...     time.sleep(0.5)
+        ...     pool.poll()  # "a" is collected, "b" starts
+        ...     sorted(pool.seconds())
+        ['a']
+        """
+        self._pump(0.0)
+
     def result(self, name: str) -> TaskOutcome:
         """Wait for the task ``name`` and return its outcome.
 

@@ -10,7 +10,7 @@ Examples
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any
 
@@ -29,7 +29,10 @@ class Clock:
     (['a'], True)
     """
 
-    def __init__(self) -> None:
+    def __init__(self, between: Callable[[], None] | None = None) -> None:
+        #: called as each section starts and ends (e.g. ``TaskPool.poll``: queued work
+        #: started on a core a finished task left free, not only at the next wait)
+        self.between = between
         self.parts: dict[str, float] = {}
         #: CPU time (user + system) of this process in each section, by name
         self.cpu: dict[str, float] = {}
@@ -41,6 +44,8 @@ class Clock:
     @contextmanager
     def section(self, name: str) -> Iterator[None]:
         """Time the ``with`` block under ``name`` (added to earlier blocks of that name)."""
+        if self.between is not None:
+            self.between()
         t0, c0 = time.perf_counter(), time.process_time()
         try:
             yield
@@ -50,6 +55,8 @@ class Clock:
             self.cpu[name] = self.cpu.get(name, 0.0) + time.process_time() - c0
             first = self.spans.get(name, (t0 - self.origin, 0.0))[0]
             self.spans[name] = (first, t1 - self.origin)
+            if self.between is not None:
+                self.between()
 
 
 def timing_lines(timings: dict[str, Any]) -> list[str]:
