@@ -642,3 +642,11 @@ def test_operator_heavy_text_only_raises_expression_error(text: str) -> None:
 @given(st.lists(_TOKENS, max_size=25).map("".join))
 def test_token_soup_only_raises_expression_error(text: str) -> None:
     _parse_or_refuse(text)
+
+
+@pytest.mark.parametrize("text", ["0^-x", "0^(-x)", "0**-(x*y)", "x + 0^(-z)"])
+def test_zero_to_a_negative_power_is_refused_as_undefined(text: str) -> None:
+    # sympy folds 0^(-x) for a positive x into zoo^x: undefined, found by the fuzz test
+    with pytest.raises(ExpressionError, match="undefined value"):
+        P(text)
+    assert P("0^x") == 0**x  # 0 to a positive power stays a value

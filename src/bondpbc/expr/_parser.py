@@ -52,6 +52,10 @@ _MAX_EXPONENT_DENOMINATOR = 1000
 _MAX_ROOT_DEGREE = 100  # largest root degree of a number (x^0.125 is fine, 2^0.1234 not)
 
 
+#: values no expression may hold: sympy's results of division by zero, log(0), 0^-x
+_UNDEFINED = (sp.zoo, sp.nan, sp.oo, -sp.oo)
+
+
 class _Parser:
     """Pratt parser over the token list; one instance per ``parse`` call."""
 
@@ -271,9 +275,11 @@ class _Parser:
             # e.g. min() of I; AttributeError: sympy 1.14 bug in atan(tan(10^784.8))
             label = f"{token.text}()" if token.kind == "name" else repr(token.text)
             raise self.error(f"{label} cannot be formed: {exc}", token.pos) from None
-        if node in (sp.zoo, sp.nan, sp.oo, -sp.oo):
+        # the node, or a piece sympy made of its arguments (0^(-x) = zoo^x, x positive)
+        if any(part in _UNDEFINED for part in (node, *node.args)):
             raise self.error(
-                f"{token.text!r} gives an undefined value (division by zero or log(0)?)",
+                f"{token.text!r} gives an undefined value (division by zero, log(0), 0 to a "
+                "negative power?)",
                 token.pos,
             )
         for part in (node, *node.args):
