@@ -267,7 +267,7 @@ def prepare(
     from functools import partial
 
     from bondpbc.errors import BondPBCError
-    from bondpbc.search.engine import warm, warm_optimisers
+    from bondpbc.search.engine import warm
     from bondpbc.search.generators import edit_structures, thesis_family
     from bondpbc.search.structures import cache_size, default_workers
 
@@ -281,8 +281,6 @@ def prepare(
                 edit_structures(p.plant, g, workers or default_workers(), meanwhile=later)
             if not edits:
                 warm(p, kernels)  # inputs, Wk filter, kernels: inherited by the workers
-            if kernels:  # the optimisers' compiled cost, loaded once for the workers
-                warm_optimisers(p)
         except BondPBCError:
             continue
     return cache_size()

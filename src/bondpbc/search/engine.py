@@ -52,7 +52,7 @@ from bondpbc.search.problem import (
 from bondpbc.search.result import Candidate, SearchResult
 from bondpbc.search.structures import default_workers
 
-__all__ = ["run_search", "warm", "warm_optimisers"]
+__all__ = ["run_search", "warm"]
 
 from bondpbc.search.generators import GENERATORS, thesis_family
 from bondpbc.search.runner import _Batch, _Runner
@@ -123,7 +123,9 @@ def warm(problem: DesignProblem | str, kernels: bool = True) -> float:
 
     The plant's linear data, the scenarios' road inputs and the Wk filter (cached per
     process), the compiled kernels (loaded from numba's cache, or compiled), the thesis's
-    law (derived once) and the modules the generators import.  A process that forks
+    law (derived once), the optimisers' compiled cost
+    (:func:`bondpbc.search._score.penalised_raw`, through ``_Runner.lazy_cost``) and the
+    modules the generators import.  A process that forks
     workers for its searches (the report) calls it first, so that no worker pays it
     again.  What one search alone uses is left to it: the H2-optimal start of the
     ``h2_optimal`` generator (an LMI and SLSQP for the problem's own parameter set and
@@ -156,37 +158,14 @@ def warm(problem: DesignProblem | str, kernels: bool = True) -> float:
     K = np.zeros((1, lp.A.shape[0]))
     if kernels:
         ev.evaluate(K)  # loads the lane kernel (compiles it if numba's cache lacks it)
+        # the optimisers' lean path: its compiled penalised cost and one-gain certificate
+        r = _Runner(prob, ev.evaluate, evaluator=ev)
+        r.lazy_cost(StateFeedbackFamily(r.lp), K[0])
     certify(lp, *StateFeedbackFamily(lp).matrices(K))
     kinds = {g.kind for g in prob.generators}
     thesis_family(prob)
     if "h2_optimal" in kinds:  # its code paths (the start itself: in the search)
         output_norms(h2_comfort_problem(prob.parameter_set), K)
-    return time.process_time() - t0
-
-
-def warm_optimisers(problem: DesignProblem | str) -> float:
-    """Load (or compile) what the optimisers' lean path runs: once per process.
-
-    One cost of the passive gain through :meth:`bondpbc.search.runner._Runner.lazy_cost`
-    with the problem's evaluator: the compiled penalised cost
-    (:func:`bondpbc.search._score.penalised_raw`, from numba's cache or compiled) and the
-    one-gain certificate.  A process that forks its searches calls it first (after
-    :func:`warm`), so that no worker compiles it again.  Returns the CPU seconds spent.
-
-    Examples
-    --------
-    >>> warm_optimisers("quarter_car_comfort") >= 0.0
-    True
-    """
-    t0 = time.process_time()
-    prob = problem if isinstance(problem, DesignProblem) else load_problem(problem)
-    from bondpbc.search.problem import FrictionDraws
-
-    if any(isinstance(s, FrictionDraws) for s in prob.scenarios):
-        return time.process_time() - t0
-    ev = Evaluator.for_plant(prob.plant, prob.scenarios, prob.dt, _saturation(prob))
-    r = _Runner(prob, ev.evaluate, evaluator=ev)
-    r.lazy_cost(StateFeedbackFamily(r.lp), np.zeros(r.lp.A.shape[0]))
     return time.process_time() - t0
 
 
