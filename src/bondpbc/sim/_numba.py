@@ -3,7 +3,8 @@
 The integrator, the closed-loop assembly and the linear algebra are compiled once (and
 cached on disk); a system contributes one small kernel with a fixed signature
 (:mod:`bondpbc.sim._kernels`, whose names are re-exported here), passed to
-:func:`rodas` as a first-class function.
+:func:`rodas` as a first-class function.  The closed loop's field and Jacobian on
+``[x; w]`` are :mod:`bondpbc.sim._rodas_field`'s.
 
 The RODAS coefficients (:mod:`bondpbc.sim._rodas_tab`) are the published ones of Hairer
 & Wanner (*Solving Ordinary Differential Equations II*, 2nd ed., 1996, section VI.4;
@@ -35,108 +36,38 @@ from bondpbc.sim._jit import njit_cached
 from bondpbc.sim._kernels import KERNEL_SIG, Kernel, kernel
 from bondpbc.sim._kernels import _hoist as _hoist  # re-exported (sim._interp)
 from bondpbc.sim._kernels import _tuple_fn as _tuple_fn  # re-exported
+from bondpbc.sim._rodas_field import _jac, _rhs
 from bondpbc.sim._rodas_tab import _RODAS_SIG, _borrow, _lu, _solve
 
 __all__ = ["KERNEL_SIG", "Kernel", "dense_eval", "kernel", "rodas"]
 
 
-# The helpers are inlined into the loop at numba IR level (inline="always"): that costs
-# about half the solver's one-off compilation (18 against 9 s, load 2.5), but called (not
-# inlined) they make the warm integration ~35 % slower (traction: 0.28 against 0.205 ms).
-@njit_cached(error_model="numpy", inline="always")
-def _inputs(K, n, m, nc, cidx, t, y, P, Cw, lo, hi, u, mask, lr):  # type: ignore[no-untyped-def]  # pragma: no cover
-    nw = y.shape[0] - n
-    for i in range(m):
-        s = 0.0
-        for j in range(nw):
-            s += Cw[i, j] * y[n + j]
-        u[i] = s
-    if nc > 0:
-        K(2, t, y, u, P, lr)
-        for k in range(nc):
-            v = lr[k]
-            mk = 1.0
-            if v < lo[k]:
-                v = lo[k]
-                mk = 0.0
-            elif v > hi[k]:
-                v = hi[k]
-                mk = 0.0
-            u[cidx[k]] = v
-            mask[k] = mk
-
-
-@njit_cached(error_model="numpy", inline="always")
-def _rhs(K, n, m, nc, cidx, t, y, P, Aw, Cw, lo, hi, out, ws):  # type: ignore[no-untyped-def]  # pragma: no cover
-    """Closed-loop field on ``[x; w]``; ``ws`` = (u, mask, lr, fr) scratch."""
-    u = ws[0]
-    nw = y.shape[0] - n
-    for i in range(m):
-        s = 0.0
-        for j in range(nw):
-            s += Cw[i, j] * y[n + j]
-        u[i] = s
-    for k in range(nc):
-        u[m + k] = lo[k]
-        u[m + nc + k] = hi[k]
-    K(3, t, y, u, P, out)
-    for i in range(nw):
-        s = 0.0
-        for j in range(nw):
-            s += Aw[i, j] * y[n + j]
-        out[n + i] = s
-
-
-@njit_cached(error_model="numpy", inline="always")
-def _jac(K, n, m, nc, cidx, t, y, P, Aw, Cw, lo, hi, J, dfdt, ws, wj):  # type: ignore[no-untyped-def]  # pragma: no cover
-    """Exact Jacobian of the closed loop (and df/dt); finite differences only where the
-    symbolic one is not finite (removable singularities such as |v|^a/|v| at v = 0)."""
-    u, mask, lr, fr = ws
-    jr, f0, f1, yp = wj
-    N = y.shape[0]
-    nw = N - n
-    _inputs(K, n, m, nc, cidx, t, y, P, Cw, lo, hi, u, mask, lr)
-    K(0, t, y, u, P, fr)
-    K(1, t, y, u, P, jr)
-    for i in range(n):
-        for j in range(n):
-            s = jr[i * n + j]
-            for k in range(nc):
-                s += jr[n * n + i * m + cidx[k]] * mask[k] * lr[nc + k * n + j]
-            J[i, j] = s
-        for q in range(nw):
-            s = 0.0
-            for r in range(m):
-                s += jr[n * n + i * m + r] * Cw[r, q]
-            J[i, n + q] = s
-        dfdt[i] = fr[n + i]
-    for i in range(nw):
-        dfdt[n + i] = 0.0
-        for q in range(n):
-            J[n + i, q] = 0.0
-        for q in range(nw):
-            J[n + i, n + q] = Aw[i, q]
-    done = False
-    for j in range(n):
-        ok = True
-        for i in range(n):
-            if not np.isfinite(J[i, j]):
-                ok = False
-        if ok:
-            continue
-        if not done:
-            _rhs(K, n, m, nc, cidx, t, y, P, Aw, Cw, lo, hi, f0, ws)
-            done = True
-        for i in range(N):
-            yp[i] = y[i]
-        dj = 1e-7 * max(1.0, abs(y[j]))
-        yp[j] += dj
-        _rhs(K, n, m, nc, cidx, t, yp, P, Aw, Cw, lo, hi, f1, ws)
-        for i in range(n):
-            J[i, j] = (f1[i] - f0[i]) / dj
-    for i in range(n):
-        if not np.isfinite(dfdt[i]):
-            dfdt[i] = 0.0
+#: the five stages after the first, row ``s`` for stage ``s + 1`` (Hairer & Wanner's
+#: ``rodas.f``, METH = 1): ``yt = y + sum_j A[s, j] k_j`` (stage 6 reuses stage 5's point
+#: plus ``k5``: its row is stage 5's with a 1), evaluated at ``t + TC[s] h``; then
+#: ``k_s = W^-1 (f(yt) + h TD[s] f_t + sum_j CK[s, j] k_j / h)`` (``TD`` zero from stage 5)
+TA = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0],
+        [T.A21, 0.0, 0.0, 0.0, 0.0],
+        [T.A31, T.A32, 0.0, 0.0, 0.0],
+        [T.A41, T.A42, T.A43, 0.0, 0.0],
+        [T.A51, T.A52, T.A53, T.A54, 0.0],
+        [T.A51, T.A52, T.A53, T.A54, 1.0],
+    ]
+)
+CK = np.array(
+    [
+        [0.0, 0.0, 0.0, 0.0, 0.0],
+        [T.C21, 0.0, 0.0, 0.0, 0.0],
+        [T.C31, T.C32, 0.0, 0.0, 0.0],
+        [T.C41, T.C42, T.C43, 0.0, 0.0],
+        [T.C51, T.C52, T.C53, T.C54, 0.0],
+        [T.C61, T.C62, T.C63, T.C64, T.C65],
+    ]
+)
+TC = np.array([0.0, T.C2, T.C3, T.C4, 1.0, 1.0])
+TD = np.array([T.D1, T.D2, T.D3, T.D4, 0.0, 0.0])
 
 
 @njit_cached(error_model="numpy")
@@ -169,18 +100,19 @@ def _rodas_core(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     J,
     W,
     piv,
-    k1,
-    k2,
-    k3,
-    k4,
-    k5,
-    ke,
+    ks,
     ws,
     wj,
 ):
     """The integration loop of :func:`rodas` on borrowed arrays: atomic reference
     counting of the many small arrays passed to the inlined helpers would otherwise
-    cost about as much as the arithmetic."""
+    cost about as much as the arithmetic.
+
+    The six stages run in one loop over the tables :data:`TA`, :data:`CK`, :data:`TC`,
+    :data:`TD`, with the sums in the order of Hairer's code (so every step is bit for bit
+    the six written-out stages): the field and the linear solve are then inlined once
+    each instead of once per stage, which halves the one-off compilation.
+    """
     cidx, bounds, segP, Aw, Cw, w0 = (
         _borrow(cidx),
         _borrow(bounds),
@@ -198,15 +130,7 @@ def _rodas_core(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
         _borrow(ft),
         _borrow(yt),
     )
-    J, W, piv = _borrow(J), _borrow(W), _borrow(piv)
-    k1, k2, k3, k4, k5, ke = (
-        _borrow(k1),
-        _borrow(k2),
-        _borrow(k3),
-        _borrow(k4),
-        _borrow(k5),
-        _borrow(ke),
-    )
+    J, W, piv, ks = _borrow(J), _borrow(W), _borrow(piv), _borrow(ks)
     ws = (_borrow(ws[0]), _borrow(ws[1]), _borrow(ws[2]), _borrow(ws[3]))
     wj = (_borrow(wj[0]), _borrow(wj[1]), _borrow(wj[2]), _borrow(wj[3]))
     n = x0.shape[0]
@@ -272,60 +196,35 @@ def _rodas_core(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
                     W[i, i] += fac
                 if not _lu(W, piv):
                     return 5, t, -1, nsteps, nrej, iout, nd, D
-                for i in range(N):
-                    k1[i] = f0[i] + h * T.D1 * ft[i]
-                _solve(W, piv, k1)
-                for i in range(N):
-                    yt[i] = y[i] + T.A21 * k1[i]
-                _rhs(K, n, m, nc, cidx, t + T.C2 * h, yt, P, A_, C_, lo, hi, fn, ws)
-                for i in range(N):
-                    k2[i] = fn[i] + h * T.D2 * ft[i] + T.C21 * k1[i] / h
-                _solve(W, piv, k2)
-                for i in range(N):
-                    yt[i] = y[i] + T.A31 * k1[i] + T.A32 * k2[i]
-                _rhs(K, n, m, nc, cidx, t + T.C3 * h, yt, P, A_, C_, lo, hi, fn, ws)
-                for i in range(N):
-                    k3[i] = fn[i] + h * T.D3 * ft[i] + (T.C31 * k1[i] + T.C32 * k2[i]) / h
-                _solve(W, piv, k3)
-                for i in range(N):
-                    yt[i] = y[i] + T.A41 * k1[i] + T.A42 * k2[i] + T.A43 * k3[i]
-                _rhs(K, n, m, nc, cidx, t + T.C4 * h, yt, P, A_, C_, lo, hi, fn, ws)
-                for i in range(N):
-                    k4[i] = (
-                        fn[i]
-                        + h * T.D4 * ft[i]
-                        + (T.C41 * k1[i] + T.C42 * k2[i] + T.C43 * k3[i]) / h
-                    )
-                _solve(W, piv, k4)
-                for i in range(N):
-                    yt[i] = y[i] + T.A51 * k1[i] + T.A52 * k2[i] + T.A53 * k3[i] + T.A54 * k4[i]
-                _rhs(K, n, m, nc, cidx, t + h, yt, P, A_, C_, lo, hi, fn, ws)
-                for i in range(N):
-                    k5[i] = (
-                        fn[i] + (T.C51 * k1[i] + T.C52 * k2[i] + T.C53 * k3[i] + T.C54 * k4[i]) / h
-                    )
-                _solve(W, piv, k5)
-                for i in range(N):
-                    yt[i] += k5[i]
-                _rhs(K, n, m, nc, cidx, t + h, yt, P, A_, C_, lo, hi, fn, ws)
-                for i in range(N):
-                    ke[i] = (
-                        fn[i]
-                        + (
-                            T.C61 * k1[i]
-                            + T.C62 * k2[i]
-                            + T.C63 * k3[i]
-                            + T.C64 * k4[i]
-                            + T.C65 * k5[i]
-                        )
-                        / h
-                    )
-                _solve(W, piv, ke)
+                for st in range(6):
+                    if st == 0:
+                        for i in range(N):
+                            fn[i] = f0[i]
+                    else:
+                        for i in range(N):
+                            acc = y[i]
+                            for j in range(st):
+                                acc += TA[st, j] * ks[j, i]
+                            yt[i] = acc
+                        _rhs(K, n, m, nc, cidx, t + TC[st] * h, yt, P, A_, C_, lo, hi, fn, ws)
+                    hd = h * TD[st]
+                    kv = ks[st]
+                    for i in range(N):
+                        v = fn[i]
+                        if st < 4:
+                            v = v + hd * ft[i]
+                        if st > 0:
+                            cs = CK[st, 0] * ks[0, i]
+                            for j in range(1, st):
+                                cs += CK[st, j] * ks[j, i]
+                            v = v + cs / h
+                        kv[i] = v
+                    _solve(W, piv, kv)
                 err = 0.0
                 for i in range(N):
-                    ynew[i] = yt[i] + ke[i]
+                    ynew[i] = yt[i] + ks[5, i]
                     sc = atol + rtol * max(abs(y[i]), abs(ynew[i]))
-                    err += (ke[i] / sc) ** 2
+                    err += (ks[5, i] / sc) ** 2
                 err = np.sqrt(err / N)
                 if not np.isfinite(err):
                     err = 1e10
@@ -363,8 +262,9 @@ def _rodas_core(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
             D[nd, 0] = t
             D[nd, 1] = h
             for i in range(n):
-                c3 = T.D21 * k1[i] + T.D22 * k2[i] + T.D23 * k3[i] + T.D24 * k4[i] + T.D25 * k5[i]
-                c4 = T.D31 * k1[i] + T.D32 * k2[i] + T.D33 * k3[i] + T.D34 * k4[i] + T.D35 * k5[i]
+                k1, k2, k3, k4, k5 = ks[0, i], ks[1, i], ks[2, i], ks[3, i], ks[4, i]
+                c3 = T.D21 * k1 + T.D22 * k2 + T.D23 * k3 + T.D24 * k4 + T.D25 * k5
+                c4 = T.D31 * k1 + T.D32 * k2 + T.D33 * k3 + T.D34 * k4 + T.D35 * k5
                 D[nd, 2 + i] = y[i]
                 D[nd, 2 + n + i] = ynew[i]
                 D[nd, 2 + 2 * n + i] = c3
@@ -430,12 +330,7 @@ def rodas(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     J = np.empty((N, N))
     W = np.empty((N, N))
     piv = np.empty(N, dtype=np.int64)
-    k1 = np.empty(N)
-    k2 = np.empty(N)
-    k3 = np.empty(N)
-    k4 = np.empty(N)
-    k5 = np.empty(N)
-    ke = np.empty(N)
+    ks = np.empty((6, N))
     ws = (
         np.zeros(m + 2 * nc + 1),
         np.zeros(nc + 1),
@@ -472,12 +367,7 @@ def rodas(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
         J,
         W,
         piv,
-        k1,
-        k2,
-        k3,
-        k4,
-        k5,
-        ke,
+        ks,
         ws,
         wj,
     )
@@ -494,7 +384,8 @@ def __getattr__(name: str) -> Any:
     Importing this module compiles nothing (the system kernels and the interpreter need
     :data:`KERNEL_SIG` and :class:`Kernel` without the solver); the first
     ``from bondpbc.sim._numba import rodas`` loads it from numba's cache or compiles it
-    (once per install: 18 s measured on a loaded 2-core machine), for
+    (once per install: 6 CPU s measured at load 3-4, 15 s before the stages were one
+    loop), for
     :data:`_RODAS_SIG` only: other argument types raise ``TypeError``, as with an eager
     signature.
     """
