@@ -21,16 +21,16 @@ True
 
 from __future__ import annotations
 
-import hashlib
-import sys
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
 from bondpbc.report.tasks import Task, TaskPool
+from bondpbc.sim._numba_cache import fresh_in_cache
 
-__all__ = ["GROUPS", "cached", "submit_compilations"]
+__all__ = ["GROUPS", "NEEDS", "cached", "fresh_in_cache", "submit_compilations"]
 
-_PKG = Path(__file__).resolve().parents[1]
+_PKG = Path(os.path.abspath(__file__)).parents[1]  # as numba names the sources
 
 #: group -> the functions ``(module file under bondpbc/, qualified name)`` that numba
 #: must hold, fresh, in its cache for the group to count as compiled
@@ -46,62 +46,6 @@ GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
 }
 #: group -> the groups whose compiled code it calls (their task runs first)
 NEEDS: dict[str, tuple[str, ...]] = {"search": ("linear",)}
-
-
-def _cache_dirs(py_file: Path) -> list[Path]:
-    """Where numba looks for ``py_file``'s cache, in its own order (its cache locators:
-    ``NUMBA_CACHE_DIR``, the ``__pycache__`` beside the file, the user-wide folder)."""
-    import hashlib
-
-    import numba
-
-    folder = str(py_file.parent)
-    sub = f"{py_file.parent.name}_{hashlib.sha1(folder.encode()).hexdigest()}"
-    cache_dir = getattr(numba.config, "CACHE_DIR", "")
-    if cache_dir:
-        return [Path(cache_dir) / sub]
-    out = [py_file.parent / "__pycache__"]
-    try:
-        from numba.misc.appdirs import AppDirs
-
-        out.append(Path(AppDirs(appname="numba", appauthor=False).user_cache_dir) / sub)
-    except Exception:  # numba's layout changed: the in-tree folder only
-        pass
-    return out
-
-
-def fresh_in_cache(py_file: Path, qualname: str) -> bool:
-    """Whether numba's cache holds an index for ``qualname`` of ``py_file`` that numba
-    would use: written by this numba version for the file's current content (numba's own
-    test: the version and the source stamp, a hash of the file, in the index).
-
-    Examples
-    --------
-    >>> fresh_in_cache(_PKG / "sim" / "linear.py", "no_such_function")
-    False
-    """
-    import pickle
-
-    import numba
-
-    stem = py_file.stem
-    ver = f"py{sys.version_info.major}{sys.version_info.minor}"
-    try:
-        stamp = hashlib.sha256(py_file.read_bytes()).digest()
-    except OSError:
-        return False
-    for folder in _cache_dirs(py_file):
-        for index in folder.glob(f"{stem}.{qualname}-*.{ver}.nbi"):
-            try:
-                with open(index, "rb") as fh:
-                    if pickle.load(fh) != numba.__version__:
-                        continue
-                    got, _ = pickle.loads(fh.read())
-            except Exception:  # unreadable: numba would recompile too
-                continue
-            if got == stamp:
-                return True
-    return False
 
 
 def cached(group: str) -> bool:

@@ -1,9 +1,9 @@
 """The compiled RODAS integrator, loaded on first use, and whether numba's on-disk cache
 already holds it (internal; :mod:`bondpbc.sim._run` re-exports both).
 
-The cache check looks for ``_numba.rodas-*.nbi`` in numba's ``CACHE_DIR`` or in this
-folder's ``__pycache__`` (where :mod:`bondpbc.sim._numba` caches), so it does not depend
-on which module of this folder asks.
+The cache check is numba's own (:func:`bondpbc.sim._numba_cache.fresh_in_cache`): an
+index of ``_numba.rodas`` that this numba would load for this checkout's ``_numba.py``,
+not merely some cache file (another checkout's or a stale one counted before).
 
 Examples
 --------
@@ -38,13 +38,11 @@ def _rodas() -> Any:
 
 
 def _solver_cached() -> bool:
-    """Whether numba's on-disk cache already holds the compiled RODAS integrator."""
+    """Whether numba's on-disk cache holds the compiled RODAS integrator in a form numba
+    would load (:func:`bondpbc.sim._numba_cache.fresh_in_cache`: this numba, this
+    checkout, the current ``_numba.py``)."""
     from pathlib import Path
 
-    import numba
+    from bondpbc.sim._numba_cache import fresh_in_cache
 
-    pattern = "_numba.rodas-*.nbi"
-    cache_dir = getattr(numba.config, "CACHE_DIR", "")
-    if cache_dir:
-        return any(Path(cache_dir).rglob(pattern))
-    return any((Path(__file__).parent / "__pycache__").glob(pattern))
+    return fresh_in_cache(Path(__file__).with_name("_numba.py"), "rodas")
