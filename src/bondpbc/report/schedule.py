@@ -63,17 +63,19 @@ def cached(group: str) -> bool:
 
 
 def compile_solver() -> None:
-    """Compile (and cache) the RODAS integrator and the system interpreter: one short run
-    of the open-loop wheel model (a nonlinear system, run by the interpreter).
+    """Compile (and cache) the RODAS integrator and the system interpreter: both have
+    one signature each, compiled by loading them (no simulation: the model, its
+    equations and its program built here would be thrown away with the task's process,
+    about 1 CPU s measured).
 
     Examples
     --------
     >>> compile_solver()  # doctest: +SKIP
     """
-    from bondpbc.cases import traction
-    from bondpbc.sim import simulate
+    from bondpbc.sim._solver_cache import _rodas
 
-    simulate(traction.open_loop(), (0.0, 0.01))
+    _rodas()  # the integrator for its one signature (sim._numba.__getattr__)
+    import bondpbc.sim._interp  # noqa: F401  (compiled for KERNEL_SIG on import)
 
 
 def compile_linear() -> None:
