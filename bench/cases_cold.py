@@ -24,10 +24,12 @@ sending the seed to receiving the result: import + first simulate.
   design-search section, which runs the two bundled quarter-car searches).  Reported.
 * ``reproduce_cold_no_search``: ``reproduce --no-search`` with every cache empty.
   Reported.  The four record ``cpu_seconds`` (process and workers) and ``load_average``.
-  Baseline of each: the same command on the tree of :data:`BEFORE` (main before the
-  reproduce work of issue 11), its ``src`` extracted by ``git archive`` into a temporary
-  folder and put first on ``PYTHONPATH``, with caches of its own (unavailable outside a
-  git checkout, or with ``BONDPBC_BENCH_BEFORE=""``).
+  Baseline of each: the same command on the tree of :data:`BEFORE` (main as session 11
+  began, 79998c9: the merge-base of that session's branches, with today's bench cases;
+  0342577 before, main before issue 11's reproduce work, was many commits behind), its
+  ``src`` extracted by ``git archive`` into a temporary folder and put first on
+  ``PYTHONPATH``, with caches of its own (unavailable outside a git checkout, or with
+  ``BONDPBC_BENCH_BEFORE=""``).
 
 Examples
 --------
@@ -115,8 +117,9 @@ def _warm_installed_cache() -> None:
     _SEEN.pop("warm-up", None)
 
 
-#: the commit whose reproduce is the baseline (main before issue 11's reproduce work)
-BEFORE = os.environ.get("BONDPBC_BENCH_BEFORE", "0342577")
+#: the commit whose reproduce is the baseline: main as session 11 began (the merge-base of
+#: its branches); ``BONDPBC_BENCH_BEFORE`` names another (a commit or a branch)
+BEFORE = os.environ.get("BONDPBC_BENCH_BEFORE", "79998c9")
 _BEFORE_SRC: list[str] = []
 
 
@@ -217,7 +220,7 @@ def cases() -> list[Case]:
     bare_cold = _Reproduce(("--no-search",))
     bare_cold_before = _Reproduce(("--no-search",), before=True)
     bare_before = _Reproduce(("--no-search",), before=True)
-    before = f"today's path: the same command on {BEFORE} (main before issue 11's reproduce work)"
+    before = f"today's path: the same command on {BEFORE} (main before this work)"
 
     def baseline(r: _Reproduce, label: str, fresh: bool) -> Baseline:
         def go() -> None:
