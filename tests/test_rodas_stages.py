@@ -122,3 +122,23 @@ def test_solution_matches_an_independent_integrator(rtol: float) -> None:
     assert ref.success
     err = np.abs(out - ref.y.T).max()
     assert err < 200 * rtol, err  # the error of a tolerance-controlled 4th-order method
+
+
+def test_the_helpers_compiled_into_rodas_are_stamped_in_numba_py() -> None:
+    """numba keys the on-disk cache of ``rodas`` on ``_numba.py``'s content alone, yet
+    ``_rodas_field.py`` and ``_rodas_tab.py`` are compiled into it: an edit there must
+    change ``_numba.py`` too (its ``_HELPERS_SHA256``), or every cache keeps loading the
+    integrator compiled from the old helpers."""
+    import hashlib
+    from pathlib import Path
+
+    import bondpbc.sim._numba as integrator
+
+    here = Path(integrator.__file__).parent
+    h = hashlib.sha256()
+    for name in integrator._HELPERS:
+        h.update((here / name).read_bytes())
+    assert h.hexdigest() == integrator._HELPERS_SHA256, (
+        f"{', '.join(integrator._HELPERS)} changed: set _HELPERS_SHA256 in _numba.py to "
+        f"{h.hexdigest()!r}"
+    )

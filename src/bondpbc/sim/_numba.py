@@ -41,6 +41,12 @@ from bondpbc.sim._rodas_tab import _RODAS_SIG, _borrow, _lu, _solve
 
 __all__ = ["KERNEL_SIG", "Kernel", "dense_eval", "kernel", "rodas"]
 
+#: the modules compiled into :func:`rodas` besides this one, and the sha256 of their
+#: contents: numba keys rodas's on-disk cache on this file alone, so an edit there must
+#: edit this file too (``tests/test_rodas_stages.py`` compares the hash)
+_HELPERS = ("_rodas_field.py", "_rodas_tab.py")
+_HELPERS_SHA256 = "400c5234dd0b9db00a3777b54e6515048e1a63e460a1c42bc4bea315013be4f4"
+
 
 #: the five stages after the first, row ``s`` for stage ``s + 1`` (Hairer & Wanner's
 #: ``rodas.f``, METH = 1): ``yt = y + sum_j A[s, j] k_j`` (stage 6 reuses stage 5's point

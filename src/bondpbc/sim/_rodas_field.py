@@ -7,7 +7,8 @@ generator ``w' = Aw w, u = Cw w`` and the clipped law into the closed loop's fie
 integrates them.
 
 numba keys the on-disk cache of :func:`bondpbc.sim._numba.rodas` on ``_numba.py`` alone
-(these helpers are compiled into it): after editing this file, touch ``_numba.py``.
+(these helpers are compiled into it): after editing this file, update
+``_numba._HELPERS_SHA256`` (a test says to, with the new value).
 
 Examples
 --------
