@@ -61,12 +61,12 @@ def test_importing_the_solver_module_compiles_nothing(tmp_path: Path) -> None:
         + """
     import bondpbc.sim._numba as m
     from bondpbc.sim._kernels import KERNEL_SIG
-    print(json.dumps({"compiled": compiled, "sigs": len(m._RODAS_LAZY.signatures),
-                      "bound": "rodas" in vars(m), "same_sig": m.KERNEL_SIG == KERNEL_SIG}))
+    print(json.dumps({"compiled": compiled, "sigs": len(m._rodas_core.signatures),
+                      "same_sig": m.KERNEL_SIG == KERNEL_SIG}))
     """,
         tmp_path,
     )
-    assert out == {"compiled": [], "sigs": 0, "bound": False, "same_sig": True}
+    assert out == {"compiled": [], "sigs": 0, "same_sig": True}
 
 
 def test_solver_compiled_once_for_its_one_signature() -> None:
@@ -78,14 +78,17 @@ def test_solver_compiled_once_for_its_one_signature() -> None:
 
     with warnings.catch_warnings():  # "first-class function type ... is experimental"
         warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
-        from bondpbc.sim._numba import rodas
+        core = _numba._core()
 
-    assert rodas is _numba._RODAS_LAZY
-    assert rodas.signatures == [_RODAS_SIG.args]
+    assert core is _numba._rodas_core
+    # the integrator's arguments, then its work buffer and pivots
+    assert core.signatures == [
+        (*_RODAS_SIG.args, _numba._CORE_SIG.args[-2], _numba._CORE_SIG.args[-1])
+    ]
     # compilation is disabled after that one signature: other argument types are refused
     # rather than silently compiling a second specialisation
     with pytest.raises(TypeError):
-        rodas(*([np.zeros(1, dtype=np.float32)] * 19))
+        core(*([np.zeros(1, dtype=np.float32)] * 21))
     with pytest.raises(AttributeError, match="no attribute 'nothing'"):
         _numba.nothing  # noqa: B018
 

@@ -1,10 +1,10 @@
 """The solver's and the interpreter's "compiling ..." notices decide "cached" by numba's own
 test (``sim._numba_cache.fresh_in_cache``), not by "some cache file exists".
 
-Before, any ``_numba.rodas-*.nbi`` under ``NUMBA_CACHE_DIR`` counted: an index written by
-another checkout of the package (numba keys its cache folder on the source folder's
-path) or for an earlier ``_numba.py`` made a first run skip the notice and then compile
-for 6-20 s without a word.
+Before, any ``_numba.rodas-*.nbi`` (the loop is ``_numba._rodas_core`` today) under
+``NUMBA_CACHE_DIR`` counted: an index written by another checkout of the package (numba
+keys its cache folder on the source folder's path) or for an earlier ``_numba.py`` made
+a first run skip the notice and then compile for 6-20 s without a word.
 """
 
 from __future__ import annotations
@@ -44,7 +44,10 @@ def _folder_for(py_file: Path, cache: Path) -> Path:
 
 @pytest.mark.parametrize(
     ("module", "qualname", "check"),
-    [(numba_module, "rodas", _solver_cached), (interp_module, "interpret", _interpreter_cached)],
+    [
+        (numba_module, "_rodas_core", _solver_cached),
+        (interp_module, "interpret", _interpreter_cached),
+    ],
 )
 def test_cached_means_an_index_numba_would_load(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, module: object, qualname: str, check: object

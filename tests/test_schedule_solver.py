@@ -17,7 +17,8 @@ from bondpbc.report import schedule
 assert not schedule.cached("solver"), "the cache was not empty"
 schedule.compile_solver()
 import bondpbc.sim._numba as integrator
-assert integrator.rodas.signatures == [integrator._RODAS_SIG.args], integrator.rodas.signatures
+core = integrator._rodas_core
+assert core.signatures == [integrator._CORE_SIG.args], core.signatures
 assert schedule.cached("solver")
 """
 

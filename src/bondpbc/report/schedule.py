@@ -35,7 +35,7 @@ _PKG = Path(os.path.abspath(__file__)).parents[1]  # as numba names the sources
 #: group -> the functions ``(module file under bondpbc/, qualified name)`` that numba
 #: must hold, fresh, in its cache for the group to count as compiled
 GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
-    "solver": (("sim/_numba.py", "rodas"), ("sim/_interp.py", "interpret")),
+    "solver": (("sim/_numba.py", "_rodas_core"), ("sim/_interp.py", "interpret")),
     "linear": (
         ("sim/_expm.py", "expm_pade13"),
         ("sim/_propagate.py", "_solve_all"),
@@ -74,7 +74,7 @@ def compile_solver() -> None:
     """
     from bondpbc.sim._solver_cache import _rodas
 
-    _rodas()  # the integrator for its one signature (sim._numba.__getattr__)
+    _rodas()  # the integrator for its one signature (sim._numba._core)
     import bondpbc.sim._interp  # noqa: F401  (compiled for KERNEL_SIG on import)
 
 

@@ -30,6 +30,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from numba import types
 
 from bondpbc.sim import _rodas_tab as T
 from bondpbc.sim._jit import njit_cached
@@ -97,27 +98,24 @@ def _rodas_core(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     max_steps,
     blowup,
     out,
-    y,
-    ynew,
-    f0,
-    fn,
-    ft,
-    yt,
-    J,
-    W,
+    buf,
     piv,
-    ks,
-    ws,
-    wj,
 ):
-    """The integration loop of :func:`rodas` on borrowed arrays: atomic reference
-    counting of the many small arrays passed to the inlined helpers would otherwise
-    cost about as much as the arithmetic.
+    """The integration loop of :func:`rodas`; its work arrays are views of ``buf``
+    (zeros, then ``x0`` in its first ``n`` entries; laid out by :func:`_buf_size`) and
+    ``piv``.
+
+    The arrays are borrowed (no reference counts: the caller keeps them alive), else
+    the atomic reference counting of the many small arrays passed to the helpers would
+    cost about as much as the arithmetic.  One buffer, not one array each, keeps the
+    call from Python short (21 arguments) and lets :func:`rodas` be a Python function:
+    a compiled wrapper would optimise this loop a second time when it links it in
+    (1.5-1.7 CPU s of the one-off compilation).
 
     The six stages run in one loop over the tables :data:`TA`, :data:`CK`, :data:`TC`,
     :data:`TD`, with the sums in the order of Hairer's code (so every step is bit for bit
-    the six written-out stages): the field and the linear solve are then inlined once
-    each instead of once per stage, which halves the one-off compilation.
+    the six written-out stages): the field and the linear solve are then compiled in
+    once each instead of once per stage, which halves the one-off compilation.
     """
     cidx, bounds, segP, Aw, Cw, w0 = (
         _borrow(cidx),
@@ -128,20 +126,37 @@ def _rodas_core(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
         _borrow(w0),
     )
     lo, hi, x0, tout, out = _borrow(lo), _borrow(hi), _borrow(x0), _borrow(tout), _borrow(out)
-    y, ynew, f0, fn, ft, yt = (
-        _borrow(y),
-        _borrow(ynew),
-        _borrow(f0),
-        _borrow(fn),
-        _borrow(ft),
-        _borrow(yt),
-    )
-    J, W, piv, ks = _borrow(J), _borrow(W), _borrow(piv), _borrow(ks)
-    ws = (_borrow(ws[0]), _borrow(ws[1]), _borrow(ws[2]), _borrow(ws[3]))
-    wj = (_borrow(wj[0]), _borrow(wj[1]), _borrow(wj[2]), _borrow(wj[3]))
+    buf, piv = _borrow(buf), _borrow(piv)  # their views below: borrowed too
     n = x0.shape[0]
     nw = Aw.shape[1]
     N = n + nw
+    y = buf[0:N]
+    ynew = buf[N : 2 * N]
+    f0 = buf[2 * N : 3 * N]
+    fn = buf[3 * N : 4 * N]
+    ft = buf[4 * N : 5 * N]
+    yt = buf[5 * N : 6 * N]
+    o = 6 * N
+    J = buf[o : o + N * N].reshape((N, N))
+    W = buf[o + N * N : o + 2 * N * N].reshape((N, N))
+    o += 2 * N * N
+    ks = buf[o : o + 6 * N].reshape((6, N))
+    o += 6 * N
+    s0, s1, s2, s3 = m + 2 * nc + 1, nc + 1, nc * (n + 1) + 1, 2 * n + 1
+    ws = (
+        buf[o : o + s0],
+        buf[o + s0 : o + s0 + s1],
+        buf[o + s0 + s1 : o + s0 + s1 + s2],
+        buf[o + s0 + s1 + s2 : o + s0 + s1 + s2 + s3],
+    )
+    o += s0 + s1 + s2 + s3
+    j0 = n * n + n * m + 1
+    wj = (
+        buf[o : o + j0],
+        buf[o + j0 : o + j0 + N],
+        buf[o + j0 + N : o + j0 + 2 * N],
+        buf[o + j0 + 2 * N : o + j0 + 3 * N],
+    )
     nseg = bounds.shape[0] - 1
     nout = tout.shape[0]
     eps = 2.220446049250313e-16
@@ -293,7 +308,39 @@ def _rodas_core(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
     return 0, bounds[nseg], -1, nsteps, nrej, iout, nd, D
 
 
-def rodas(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
+def _buf_size(n: int, nw: int, m: int, nc: int) -> int:
+    """Length of :func:`_rodas_core`'s work buffer: six vectors, the Jacobian and the
+    iteration matrix, six stage vectors, the field's and the Jacobian's scratch.
+
+    Examples
+    --------
+    >>> _buf_size(2, 0, 0, 0)  # 6*2 + 2*4 + 6*2 + (1 + 1 + 1 + 5) + (5 + 3*2)
+    51
+    """
+    N = n + nw
+    ws = (m + 2 * nc + 1) + (nc + 1) + (nc * (n + 1) + 1) + (2 * n + 1)
+    wj = (n * n + n * m + 1) + 3 * N
+    return 6 * N + 2 * N * N + 6 * N + ws + wj
+
+
+#: :func:`_rodas_core`'s one signature: :data:`_RODAS_SIG`'s, then ``buf`` and ``piv``
+_CORE_SIG = _RODAS_SIG.return_type(*_RODAS_SIG.args, types.float64[::1], types.int64[::1])
+
+
+def _core() -> Any:
+    """:func:`_rodas_core` compiled for :data:`_CORE_SIG` (loaded from numba's cache or
+    compiled: once per install, 5-6 CPU s measured at load 5-6, 15-21 s before the
+    stages were one loop), then closed to other argument types (``TypeError``, as an
+    eager signature).  Importing this module compiles nothing: the system kernels and
+    the interpreter need :data:`KERNEL_SIG` and :class:`Kernel` without the solver."""
+    disp = _rodas_core
+    if not disp.signatures:
+        disp.compile(_CORE_SIG)
+        disp.disable_compile()
+    return disp
+
+
+def rodas(  # type: ignore[no-untyped-def]
     K,
     m,
     nc,
@@ -316,35 +363,32 @@ def rodas(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
 ):
     """Integrate piece by piece; fill ``out`` (rows of ``tout``) by dense output.
 
-    Returns ``(status, t_fail, state_index, n_steps, n_rejected, n_out, n_dense, dense)``;
-    ``dense`` rows are the accepted steps ``[t, h, y, y_new, c3, c4]`` (see
-    :func:`dense_eval`); status 0 ok,
-    1 non-finite state, 2 step size collapsed, 3 too many steps, 4 blow-up, 5 singular
-    iteration matrix.
+    The arguments' types are :data:`_RODAS_SIG`'s (C-contiguous float64 arrays, int64
+    ``cidx``).  Returns ``(status, t_fail, state_index, n_steps, n_rejected, n_out,
+    n_dense, dense)``; ``dense`` rows are the accepted steps ``[t, h, y, y_new, c3,
+    c4]`` (see :func:`dense_eval`); status 0 ok, 1 non-finite state, 2 step size
+    collapsed, 3 too many steps, 4 blow-up, 5 singular iteration matrix.
+
+    Examples
+    --------
+    >>> import sympy as sp
+    >>> from bondpbc.sim._interp import program_kernel
+    >>> X, U, P = sp.IndexedBase("X"), sp.IndexedBase("U"), sp.IndexedBase("P")
+    >>> k = program_kernel([sp.Symbol("t"), X, U, P],
+    ...                    [[-X[0], 0], [-1], [], [-X[0]]], npar=0)  # x' = -x
+    >>> out = np.zeros((2, 1))
+    >>> got = rodas(k, 0, 0, np.zeros(0, np.int64), np.array([0.0, 1.0]),
+    ...             k.params(np.zeros((1, 0))), np.zeros((1, 0, 0)), np.zeros((1, 0, 0)),
+    ...             np.zeros((1, 0)), np.zeros(0), np.zeros(0), np.array([1.0]),
+    ...             np.array([0.0, 1.0]), 1e-8, 1e-10, 0.0, 10000, 1e150, out)
+    >>> got[0], round(float(out[1, 0]), 7), round(float(np.exp(-1.0)), 7)
+    (0, 0.3678794, 0.3678794)
     """
     n = x0.shape[0]
-    nw = Aw.shape[1]
-    N = n + nw
-    y = np.zeros(N)
-    for i in range(n):  # a loop, not y[:n] = x0 (see _rodas_core)
-        y[i] = x0[i]
-    ynew = np.empty(N)
-    f0 = np.empty(N)
-    fn = np.empty(N)
-    ft = np.empty(N)
-    yt = np.empty(N)
-    J = np.empty((N, N))
-    W = np.empty((N, N))
-    piv = np.empty(N, dtype=np.int64)
-    ks = np.empty((6, N))
-    ws = (
-        np.zeros(m + 2 * nc + 1),
-        np.zeros(nc + 1),
-        np.zeros(nc * (n + 1) + 1),
-        np.zeros(2 * n + 1),
-    )
-    wj = (np.zeros(n * n + n * m + 1), np.zeros(N), np.zeros(N), np.zeros(N))
-    return _rodas_core(
+    buf = np.zeros(_buf_size(n, Aw.shape[1], m, nc))
+    buf[:n] = x0
+    piv = np.empty(n + Aw.shape[1], dtype=np.int64)
+    return _core()(
         K,
         m,
         nc,
@@ -364,45 +408,9 @@ def rodas(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
         max_steps,
         blowup,
         out,
-        y,
-        ynew,
-        f0,
-        fn,
-        ft,
-        yt,
-        J,
-        W,
+        buf,
         piv,
-        ks,
-        ws,
-        wj,
     )
-
-
-#: compiled for :data:`_RODAS_SIG` on first use (:func:`__getattr__`), not at import
-_RODAS_LAZY = njit_cached(error_model="numpy")(rodas)
-del rodas
-
-
-def __getattr__(name: str) -> Any:
-    """``rodas``: the integrator compiled for its one signature on first use.
-
-    Importing this module compiles nothing (the system kernels and the interpreter need
-    :data:`KERNEL_SIG` and :class:`Kernel` without the solver); the first
-    ``from bondpbc.sim._numba import rodas`` loads it from numba's cache or compiles it
-    (once per install: 6 CPU s measured at load 3-4, 15 s before the stages were one
-    loop), for
-    :data:`_RODAS_SIG` only: other argument types raise ``TypeError``, as with an eager
-    signature.
-    """
-    if name != "rodas":
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    disp = _RODAS_LAZY
-    if not disp.signatures:
-        disp.compile(_RODAS_SIG)
-        disp.disable_compile()
-    globals()["rodas"] = disp
-    return disp
 
 
 def dense_eval(D: np.ndarray, n: int, tq: np.ndarray) -> np.ndarray:

@@ -2,8 +2,9 @@
 already holds it (internal; :mod:`bondpbc.sim._run` re-exports both).
 
 The cache check is numba's own (:func:`bondpbc.sim._numba_cache.fresh_in_cache`): an
-index of ``_numba.rodas`` that this numba would load for this checkout's ``_numba.py``,
-not merely some cache file (another checkout's or a stale one counted before).
+index of ``_numba._rodas_core`` (the integration loop) that this numba would load for
+this checkout's ``_numba.py``, not merely some cache file (another checkout's or a
+stale one counted before).
 
 Examples
 --------
@@ -31,8 +32,9 @@ def _rodas() -> Any:
             print("bondpbc: compiling the solver (first run only) ...", file=sys.stderr)
         with warnings.catch_warnings():  # "first-class function type ... is experimental"
             warnings.simplefilter("ignore", NumbaExperimentalFeatureWarning)
-            from bondpbc.sim._numba import rodas
+            from bondpbc.sim._numba import _core, rodas
 
+            _core()  # loaded from numba's cache, or compiled, now: after the notice
         _RODAS.append(rodas)
     return _RODAS[0]
 
@@ -45,4 +47,4 @@ def _solver_cached() -> bool:
 
     from bondpbc.sim._numba_cache import fresh_in_cache
 
-    return fresh_in_cache(Path(__file__).with_name("_numba.py"), "rodas")
+    return fresh_in_cache(Path(__file__).with_name("_numba.py"), "_rodas_core")
