@@ -46,7 +46,7 @@ __all__ = ["KERNEL_SIG", "Kernel", "dense_eval", "kernel", "rodas"]
 #: contents: numba keys rodas's on-disk cache on this file alone, so an edit there must
 #: edit this file too (``tests/test_rodas_stages.py`` compares the hash)
 _HELPERS = ("_rodas_field.py", "_rodas_tab.py")
-_HELPERS_SHA256 = "400c5234dd0b9db00a3777b54e6515048e1a63e460a1c42bc4bea315013be4f4"
+_HELPERS_SHA256 = "7e0442ec5ea8f8a099df7912aeb24018b35805dba4979cc15ae00f7deae92c42"
 
 
 #: the five stages after the first, row ``s`` for stage ``s + 1`` (Hairer & Wanner's
@@ -114,8 +114,9 @@ def _rodas_core(  # type: ignore[no-untyped-def]  # pragma: no cover - compiled
 
     The six stages run in one loop over the tables :data:`TA`, :data:`CK`, :data:`TC`,
     :data:`TD`, with the sums in the order of Hairer's code (so every step is bit for bit
-    the six written-out stages): the field and the linear solve are then compiled in
-    once each instead of once per stage, which halves the one-off compilation.
+    the six written-out stages): the field and the linear solve are then inlined at one
+    site of the stage loop instead of one per stage, which halves the one-off
+    compilation.
     """
     cidx, bounds, segP, Aw, Cw, w0 = (
         _borrow(cidx),
@@ -329,8 +330,8 @@ _CORE_SIG = _RODAS_SIG.return_type(*_RODAS_SIG.args, types.float64[::1], types.i
 
 def _core() -> Any:
     """:func:`_rodas_core` compiled for :data:`_CORE_SIG` (loaded from numba's cache or
-    compiled: once per install, 5-6 CPU s measured at load 5-6, 15-21 s before the
-    stages were one loop), then closed to other argument types (``TypeError``, as an
+    compiled: once per install, 9 CPU s measured at load 4, 17 s for 79998c9's in the
+    same minute), then closed to other argument types (``TypeError``, as an
     eager signature).  Importing this module compiles nothing: the system kernels and
     the interpreter need :data:`KERNEL_SIG` and :class:`Kernel` without the solver."""
     disp = _rodas_core

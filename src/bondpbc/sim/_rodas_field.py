@@ -35,10 +35,11 @@ from bondpbc.sim._jit import njit_cached
 __all__: list[str] = []
 
 
-# ``_inputs`` is inlined into ``_jac`` (one call site); ``_rhs`` and ``_jac`` are called,
-# not inlined at numba IR level: with RODAS's stages in one loop (``_numba._rodas_core``)
-# inlining them bought no warm speed (traction 0.10 ms either way, measured at load 3-4)
-# and cost 3 of the integrator's 9 CPU s of one-off compilation (6.2 against 9.1 s).
+# The helpers are inlined into the integration loop at numba IR level (inline="always"):
+# called, not inlined, they made the warm integration ~35 % slower (traction 0.137 against
+# 0.101 ms, interleaved runs at load 4-5; the same as measured before the stages were one
+# loop), for 3.5 CPU s less one-off compilation (5.8 against 9.3 s).  With RODAS's stages
+# in one loop (``_numba._rodas_core``) ``_rhs`` is inlined 5 times, not 9.
 @njit_cached(error_model="numpy", inline="always")
 def _inputs(K, n, m, nc, cidx, t, y, P, Cw, lo, hi, u, mask, lr):  # type: ignore[no-untyped-def]  # pragma: no cover
     nw = y.shape[0] - n
@@ -62,7 +63,7 @@ def _inputs(K, n, m, nc, cidx, t, y, P, Cw, lo, hi, u, mask, lr):  # type: ignor
             mask[k] = mk
 
 
-@njit_cached(error_model="numpy")
+@njit_cached(error_model="numpy", inline="always")
 def _rhs(K, n, m, nc, cidx, t, y, P, Aw, Cw, lo, hi, out, ws):  # type: ignore[no-untyped-def]  # pragma: no cover
     """Closed-loop field on ``[x; w]``; ``ws`` = (u, mask, lr, fr) scratch."""
     u = ws[0]
@@ -83,7 +84,7 @@ def _rhs(K, n, m, nc, cidx, t, y, P, Aw, Cw, lo, hi, out, ws):  # type: ignore[n
         out[n + i] = s
 
 
-@njit_cached(error_model="numpy")
+@njit_cached(error_model="numpy", inline="always")
 def _jac(K, n, m, nc, cidx, t, y, P, Aw, Cw, lo, hi, J, dfdt, ws, wj):  # type: ignore[no-untyped-def]  # pragma: no cover
     """Exact Jacobian of the closed loop (and df/dt); finite differences only where the
     symbolic one is not finite (removable singularities such as |v|^a/|v| at v = 0)."""
