@@ -42,7 +42,7 @@ GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
         ("sim/_peak.py", "_refine"),
         ("sim/linear.py", "bounded"),
     ),
-    "search": (("search/_qc_lanes.py", "lane_kernel"),),
+    "search": (("search/_qc_lanes.py", "lane_kernel"), ("search/_score.py", "penalised_raw")),
 }
 #: group -> the groups whose compiled code it calls (their task runs first)
 NEEDS: dict[str, tuple[str, ...]] = {"search": ("linear",)}
@@ -93,23 +93,26 @@ def compile_linear() -> None:
 
 
 def compile_search() -> None:
-    """Compile (and cache) the design search's quarter-car kernel (one candidate, one
-    short bump), reached through the search's public evaluator; if that fails (an API
-    changed), the search compiles it itself, as before.
+    """Compile (and cache) the design search's compiled code: the quarter-car lane kernel
+    and the optimisers' penalised cost (:func:`bondpbc.search._score.penalised_raw`), by
+    :func:`bondpbc.search.engine.warm` of the bundled comfort problem cut to one short
+    bump and one short road (the same argument types as a real search); if that fails
+    (an API changed), each search compiles them itself, as before.
 
     Examples
     --------
     >>> compile_search()  # doctest: +SKIP
     """
-    import numpy as np
+    from dataclasses import replace
 
     try:
-        from bondpbc.search.evaluate import Evaluator
-        from bondpbc.search.problem import Bump
+        from bondpbc.search.engine import warm
+        from bondpbc.search.problem import Bump, Road, load_problem
 
-        ev = Evaluator.for_plant("quarter_car", (Bump("b", 0.05, 1.0, 10.0, 0.2),), 0.0025)
-        ev.evaluate(np.zeros((1, 4)))
-    except Exception:  # the search compiles its kernel on its own then
+        p = load_problem("quarter_car_comfort")
+        tiny = (Bump("bump", 0.05, 1.0, 10.0, 0.2), Road("road", "C", 20.0, 2.0, 0, 0.1))
+        warm(replace(p, scenarios=tiny, generators=()))
+    except Exception:  # the search compiles its code on its own then
         pass
 
 
