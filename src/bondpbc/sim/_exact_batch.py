@@ -35,7 +35,7 @@ import numpy as np
 
 from bondpbc.sim._expm import _expm_blocks, expm_pade13
 from bondpbc.sim._peak import taylor_peak
-from bondpbc.sim.batch_groups import Group, build_groups
+from bondpbc.sim.batch_groups import Group, augmented, build_groups
 from bondpbc.sim.inputs import Signal
 
 __all__ = ["exact_outputs"]
@@ -73,20 +73,8 @@ def _group(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Outputs ``(S, K, outputs)`` and peaks ``(S, len(peaks))`` of one group."""
     n, nw = lp.n, g.nw
-    has_c = bool(np.any(lp.c) or np.any(lp.y0))
-    N = n + nw + (1 if has_c else 0)
-    nt = len(g.types)
-    Ms = np.zeros((nt, N, N))
-    Wz = np.zeros((nt, lp.k, N))
-    for p, (Aw, Cw) in enumerate(g.types):
-        Ms[p, :n, :n] = lp.A
-        Ms[p, :n, n : n + nw] = lp.E @ Cw
-        Ms[p, n : n + nw, n : n + nw] = Aw
-        Wz[p, :, :n] = lp.C
-        Wz[p, :, n : n + nw] = lp.D @ Cw
-        if has_c:
-            Ms[p, :n, N - 1] = lp.c
-            Wz[p, :, N - 1] = lp.y0
+    Ms, Wz, has_c = augmented(lp, g)
+    N = Ms.shape[1]
     Es = np.empty((len(g.step_type), N, N))
     for i, (t, h) in enumerate(zip(g.step_type, g.step_h, strict=True)):
         Es[i] = _expm_blocks(np.ascontiguousarray(Ms[t] * h), n)
@@ -109,7 +97,7 @@ def _group(
             Zp[j + 1, n : n + nw] = g.W0[r]
     K = len(te)
     Y = np.empty((K, lp.k, S))
-    for p in range(nt):
+    for p in range(len(Ms)):
         rows = np.flatnonzero(g.rowtype == p)
         if len(rows):
             Y[rows] = np.einsum("oi,kis->kos", Wz[p], Zp[g.row_u[rows]])

@@ -45,7 +45,7 @@ import numpy as np
 
 from bondpbc.errors import SimulationError
 from bondpbc.sim import batch_kernels as bk
-from bondpbc.sim.batch_groups import Group, build_groups
+from bondpbc.sim.batch_groups import Group, augmented, build_groups
 from bondpbc.sim.batch_loop import LinearLoop
 from bondpbc.sim.inputs import Signal
 
@@ -226,21 +226,8 @@ def _run_group(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``Zck, Y, Ms, Es, eidx, Wz`` of one loop on one group (``Zck``: checkpoints)."""
     n = lp.n
-    nw = g.nw
-    has_c = bool(np.any(lp.c) or np.any(lp.y0))
-    N = n + nw + (1 if has_c else 0)
-    nt = len(g.types)
-    Ms = np.zeros((nt, N, N))
-    Wz = np.zeros((nt, lp.k, N))
-    for p, (Aw, Cw) in enumerate(g.types):
-        Ms[p, :n, :n] = lp.A
-        Ms[p, :n, n : n + nw] = lp.E @ Cw
-        Ms[p, n : n + nw, n : n + nw] = Aw
-        Wz[p, :, :n] = lp.C
-        Wz[p, :, n : n + nw] = lp.D @ Cw
-        if has_c:
-            Ms[p, :n, N - 1] = lp.c
-            Wz[p, :, N - 1] = lp.y0
+    Ms, Wz, has_c = augmented(lp, g)
+    N = Ms.shape[1]
     eidx = g.eidx
     Es = bk.expm_steps(Ms, g.step_type, g.step_h, n)
     S = len(g.members)

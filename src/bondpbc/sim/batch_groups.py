@@ -296,3 +296,28 @@ def _classes(h: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
     idx = np.empty(len(h), dtype=np.int64)
     idx[order] = cls_sorted
     return reps, idx
+
+
+def augmented(lp: Any, g: Group) -> tuple[np.ndarray, np.ndarray, bool]:
+    """``(Ms, Wz, has_c)``: one loop's state matrix augmented by each input type of ``g``
+    (``Ms[p]``: the loop's ``A``, the input's generator ``Aw`` through ``E Cw``, and a
+    constant state when the loop has an affine term ``c`` or output offset ``y0``) and the
+    outputs' matrix on that state (``Wz[p]``).  Shared by :mod:`bondpbc.sim.batch` and
+    :mod:`bondpbc.sim._exact_batch`.
+    """
+    n, nw = lp.n, g.nw
+    has_c = bool(np.any(lp.c) or np.any(lp.y0))
+    N = n + nw + (1 if has_c else 0)
+    nt = len(g.types)
+    Ms = np.zeros((nt, N, N))
+    Wz = np.zeros((nt, lp.k, N))
+    for p, (Aw, Cw) in enumerate(g.types):
+        Ms[p, :n, :n] = lp.A
+        Ms[p, :n, n : n + nw] = lp.E @ Cw
+        Ms[p, n : n + nw, n : n + nw] = Aw
+        Wz[p, :, :n] = lp.C
+        Wz[p, :, n : n + nw] = lp.D @ Cw
+        if has_c:
+            Ms[p, :n, N - 1] = lp.c
+            Wz[p, :, N - 1] = lp.y0
+    return Ms, Wz, has_c
