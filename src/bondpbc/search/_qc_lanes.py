@@ -1,7 +1,7 @@
 """The quarter-car evaluation kernel with the scenarios of a candidate run in lock-step.
 
-The recurrences are those of :func:`bondpbc.search.evaluate._kernel` (one candidate's
-exact zero-order-hold closed loop, the saturated open-loop step, the modal Wk filter and
+The recurrences are those of :func:`bondpbc.search._general_kernel.general_kernel` (one
+candidate's exact zero-order-hold closed loop, the saturated open-loop step, the modal Wk filter and
 the metrics' running sums), but each step is taken for :data:`W` scenarios at once: the
 scenarios are *lanes* of a block (structure of arrays: one row of ``W`` values per
 quantity), so the loop over a block's lanes has no dependency between its iterations and
