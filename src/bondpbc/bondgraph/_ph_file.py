@@ -84,7 +84,7 @@ def _load_ph(src: _Source, doc: dict[str, Any]) -> tuple[PHSystem, ModelUnits]:
     defs = _definitions(src, defs_t, names)
 
     def math(text: Any, line: int | None, key: str) -> sp.Expr:
-        return sp.sympify(_parse(src, text, names, line, key)).subs(defs)
+        return _parse(src, text, names, line, key).subs(defs)  # sympy from our parser
 
     if "H" not in doc:
         raise src.error("missing top-level key 'H' (the Hamiltonian)", None, "H")
@@ -198,7 +198,7 @@ def _definitions(
 ) -> dict[sp.Symbol, sp.Expr]:
     """Parse ``[definitions]`` and resolve them in dependency order (cycles are errors)."""
     parsed = {
-        k: sp.sympify(_parse(src, v, names, src.key_line(k, "definitions"), f"definitions.{k}"))
+        k: _parse(src, v, names, src.key_line(k, "definitions"), f"definitions.{k}")
         for k, v in table.items()
     }
     done: dict[sp.Symbol, sp.Expr] = {}

@@ -130,7 +130,7 @@ def _parse(src: _Source, text: Any, names: Mapping[str, sp.Symbol], line: int | 
     if _is_number(text):
         if text != text or text in (float("inf"), float("-inf")):
             raise src.error(f"{key} = {text!r} is not a finite number", line, key)
-        return sp.sympify(text)
+        return sp.Integer(text) if isinstance(text, int) else sp.Float(text)  # a TOML number
     if not isinstance(text, str):
         raise src.error(
             f"expected an expression string or a number, got {_type_name(text)} {text!r}",

@@ -329,7 +329,7 @@ def power_balance(system: PHSystem) -> sp.Expr:
         u = system.inputs
         dissipated += sp.Add(*(2 * v * dH[i] * u[k] for (i, k), v in _nonzeros(system.P).items()))
         dissipated += sp.Add(*(v * u[k] * u[j] for (k, j), v in _nonzeros(system.S).items()))
-    return sp.sympify(dHdt - (-dissipated + supplied))
+    return dHdt - (-dissipated + supplied)  # sympy sums (sp.Add() is Zero): no text here
 
 
 def check_structure(

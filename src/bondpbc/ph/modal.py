@@ -147,6 +147,7 @@ def _law_at(plant: PHSystem, loop: ClosedLoop, point: Mapping[str, float]) -> di
     """The fed-back inputs of ``plant`` at the state ``point``: the law with its gains and
     the plant's parameters substituted (inputs the law does not give are left out)."""
     from bondpbc.errors import ParameterError
+    from bondpbc.expr import as_sympy
     from bondpbc.symbols import sym
 
     vals = {sym(k): sp.Float(v) for k, v in loop.all_params.items()}
@@ -156,7 +157,7 @@ def _law_at(plant: PHSystem, loop: ClosedLoop, point: Mapping[str, float]) -> di
     for name, expr in loop.law.items():
         if name not in plant.input_names or name in held:
             continue
-        value = sp.sympify(expr).xreplace(vals)
+        value = as_sympy(expr, f"the law of '{name}'").xreplace(vals)  # text refused
         if not value.is_number:
             value = value.evalf()
         if not value.is_number or not value.is_real:
