@@ -65,6 +65,50 @@ def test_report_folder_sigterm_removes_staging(tmp_path: Path) -> None:
     assert not (tmp_path / "rep").exists()  # nothing half-written took its place
 
 
+@pytest.mark.parametrize("then", ["works on", "closes the folder"])
+def test_report_folder_sigterm_inside_a_finaliser_is_not_lost(tmp_path: Path, then: str) -> None:
+    """A SIGTERM whose ``SystemExit`` Python drops (raised while a ``__del__`` or an at-fork
+    hook runs: seen in CI, logging's ``_releaseLock`` while the report forked its workers,
+    and the run then wrote its report with exit code 0) still stops the run, and the
+    folder is removed, whether the work goes on or the folder is closed at once."""
+    rest = "time.sleep(30)" if then == "works on" else "pass"
+    script = textwrap.dedent(
+        f"""
+        import os, signal, time
+        from bondpbc.report.output import ReportFolder, atomic_write
+
+        class Dropper:
+            def __del__(self):
+                os.kill(os.getpid(), signal.SIGTERM)
+                for _ in range(1000):  # the handler runs here, inside the finaliser
+                    pass
+
+        with ReportFolder({str(tmp_path / "rep")!r}) as work:
+            atomic_write(work / "half.md", "x")
+            d = Dropper()
+            del d
+            {rest}
+        """
+    )
+    t0 = time.monotonic()
+    proc = subprocess.run(
+        [sys.executable, "-c", script], env=_env(), capture_output=True, timeout=60
+    )
+    assert proc.returncode == 128 + signal.SIGTERM, proc.stderr.decode()
+    assert time.monotonic() - t0 < 20  # stopped, not left to finish its sleep
+    assert _staging(tmp_path, "rep") == []
+    assert not (tmp_path / "rep").exists()
+
+
+def test_report_folder_restores_the_unraisable_hook(tmp_path: Path) -> None:
+    from bondpbc.report.output import ReportFolder
+
+    before = sys.unraisablehook
+    with ReportFolder(tmp_path / "rep"):
+        assert sys.unraisablehook is not before
+    assert sys.unraisablehook is before
+
+
 def test_report_folder_restores_the_handler(tmp_path: Path) -> None:
     from bondpbc.report.output import ReportFolder
 

@@ -4,7 +4,10 @@ A report is written into a fresh temporary sibling of the output folder and move
 place only when complete, so that an interrupted run (Ctrl-C, a crash) leaves either the
 old report or the new one, never a mix (a ``SIGTERM`` while the folder is open is turned
 into ``SystemExit(143)`` in this process, so that the staging folder is removed then
-too).  Every file is written through a temporary file
+too; Python drops an exception raised while a finaliser or an at-fork hook runs, so a
+dropped one is raised again as soon as that hook returns, and a folder closed after a
+dropped one is removed, never swapped in).  Every file is written
+through a temporary file
 and :func:`os.replace`, which replaces a symbolic link standing where the file goes
 instead of writing through it.  A marker file (:data:`MARKER`) says "this folder is a
 bondpbc report"; a non-empty folder without it is refused unless ``force``.
@@ -26,6 +29,7 @@ import json
 import os
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 import time
@@ -128,6 +132,14 @@ def check_output_folder(out_dir: str | Path, force: bool = False) -> Path:
     return out
 
 
+def _signal_later(thread: int | None, signum: int) -> None:
+    """Send ``signum`` to ``thread`` 10 ms from now: a real signal, so that a ``sleep`` or
+    a wait there is interrupted, sent once the hook that asked for it has returned."""
+    time.sleep(0.01)
+    if thread is not None:
+        signal.pthread_kill(thread, signum)
+
+
 class ReportFolder:
     """Context manager: a temporary sibling folder to write into, swapped in on success.
 
@@ -161,22 +173,47 @@ class ReportFolder:
         self.work: Path | None = None
         self._pid = os.getpid()
         self._old_term: Any = None
+        self._term: int | None = None  # the SIGTERM received while the folder was open
+        self._old_hook: Any = None
 
     def _on_term(self, signum: int, frame: FrameType | None) -> None:
         if os.getpid() != self._pid:  # a forked child that kept the handler: just stop
             os._exit(128 + signum)
+        self._term = signum
         raise SystemExit(128 + signum)  # unwinds through __exit__: the staging folder goes
+
+    def _unraisable(self, unraisable: Any) -> None:
+        """``sys.unraisablehook`` while the folder is open: a SIGTERM's ``SystemExit`` that
+        Python dropped is raised again.
+
+        An exception raised by a signal handler while a finaliser (``__del__``, a weakref
+        callback) or an at-fork hook runs is printed as "Exception ignored" and dropped
+        by Python.  Seen: logging's at-fork ``_releaseLock`` while the report forked its
+        workers; the run then went on to write its report and exit with code 0.
+        """
+        if (
+            unraisable.exc_type is SystemExit
+            and self._term is not None
+            and os.getpid() == self._pid
+        ):
+            main, signum = threading.main_thread().ident, self._term
+            threading.Thread(target=_signal_later, args=(main, signum), daemon=True).start()
+            return
+        self._old_hook(unraisable)
 
     def _catch_term(self) -> None:
         """SIGTERM -> ``SystemExit`` while the folder is open (main thread only: a signal
         handler cannot be set elsewhere, and is delivered there)."""
         if threading.current_thread() is threading.main_thread():
             self._old_term = signal.signal(signal.SIGTERM, self._on_term)
+            self._old_hook, sys.unraisablehook = sys.unraisablehook, self._unraisable
 
     def _release_term(self) -> None:
         if self._old_term is not None:
             signal.signal(signal.SIGTERM, self._old_term)
             self._old_term = None
+        if self._old_hook is not None:
+            sys.unraisablehook, self._old_hook = self._old_hook, None
 
     def __enter__(self) -> Path:
         self._catch_term()
@@ -213,10 +250,13 @@ class ReportFolder:
         pending: list[int] = []
         if self._old_term is not None:  # no exception in the middle of the swap: deferred
             signal.signal(signal.SIGTERM, lambda signum, frame: pending.append(signum))
+        swallowed = kind is None and self._term is not None  # its SystemExit was dropped
         try:
-            self._exit(kind)
+            self._exit(SystemExit if swallowed else kind)
         finally:
             self._release_term()
+        if swallowed:
+            raise SystemExit(128 + (self._term or 0))
         if pending and kind is None:
             raise SystemExit(128 + pending[0])
 
