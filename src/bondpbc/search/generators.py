@@ -32,6 +32,7 @@ from bondpbc.search.problem import (
     DesignProblem,
     GeneratorSpec,
 )
+from bondpbc.search.restarts import RestartedResult, RestartRule, restarted_nelder_mead
 from bondpbc.search.runner import _Batch, _Runner
 
 __all__ = ["GENERATORS", "edit_structures", "h2_bounds_gain", "thesis_family"]
@@ -53,6 +54,52 @@ def _range(g: GeneratorSpec, key: str, default: list[float]) -> tuple[float, flo
     if not (0 < lo <= hi) and g.kind != "skyhook":
         raise ParameterError(f"generator '{g.kind}': {key} = {v!r}; give 0 < lo <= hi")
     return lo, hi
+
+
+#: the options of a Nelder-Mead generator's stopping rule (:class:`RestartRule` fields)
+_RULE_OPTIONS = ("step", "xtol", "ftol", "improvement", "leg_iterations", "evaluations")
+
+
+def _minimise(
+    r: _Runner,
+    g: GeneratorSpec,
+    cost: Callable[[np.ndarray, float], float],
+    n: int,
+    iterations: int,
+    start: str,
+) -> tuple[np.ndarray, float]:
+    """Nelder-Mead from ``z = 0`` under the generator's stopping rule: the best ``z``, its cost.
+
+    ``stopping = "restarts"`` (the default): :func:`restarted_nelder_mead` with the
+    generator's options ``step``, ``xtol``, ``ftol``, ``improvement``,
+    ``leg_iterations``, ``evaluations`` and ``iterations`` (:class:`RestartRule`'s
+    fields and defaults).  ``stopping = "scipy"``: one run of scipy's steps with its
+    absolute tolerances ``xatol = 1e-6``, ``fatol = 1e-9`` from scipy's simplex around
+    ``z = 0`` (the rule before restarts).  Either way the run is recorded
+    (``_Runner.optimiser_runs``): generator, start, iterations, evaluations, best cost
+    and the reason it stopped.
+    """
+    how = str(g.option("stopping", "restarts"))
+    z0 = np.zeros(n)
+    if how == "scipy":
+        out = nelder_mead(cost, z0, maxiter=iterations, xatol=1e-6, fatol=1e-9)
+        reason = "tolerance" if out.converged else "iteration cap"
+        r.record_optimiser(g.kind, start, how, out.nit, out.nfev, out.fun, reason, ())
+        return np.asarray(out.x), float(out.fun)
+    if how != "restarts":
+        raise ParameterError(
+            f"generator '{g.kind}': stopping = {how!r}; give 'restarts' or 'scipy'"
+        )
+    given = {k: g.option(k, None) for k in _RULE_OPTIONS}
+    kw: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
+    try:
+        rule = RestartRule(iterations=iterations, **kw)
+    except TypeError as exc:
+        raise ParameterError(f"generator '{g.kind}': {exc}; see RestartRule") from None
+    res: RestartedResult = restarted_nelder_mead(cost, z0, rule)
+    legs = tuple((leg.nit, leg.nfev, leg.fun, leg.reason) for leg in res.legs)
+    r.record_optimiser(g.kind, start, how, res.nit, res.nfev, res.fun, res.reason, legs)
+    return np.asarray(res.x), float(res.fun)
 
 
 def _gen_passive(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> None:
@@ -197,7 +244,7 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
         prim = r.problem.primary.metric
         starts.append(np.array(min(grid, key=lambda c: c.objectives[prim]).K))
     best: tuple[float, np.ndarray] | None = None
-    for K0 in starts:
+    for i, K0 in enumerate(starts):
         scale = np.abs(K0) + 1e-3 * (np.abs(K0).max() + 1e-12)
 
         # scipy's Nelder-Mead steps; a trial point is simulated only as far as it can
@@ -205,16 +252,12 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
         def cost(z: np.ndarray, above: float, K0: np.ndarray = K0, s: np.ndarray = scale) -> float:
             return r.lazy_cost(fam, K0 + z * s, above, h2)
 
-        out = nelder_mead(
-            cost,
-            np.zeros(K0.size),
-            maxiter=int(g.option("iterations", 600)),
-            xatol=1e-6,
-            fatol=1e-9,
+        z, fx = _minimise(
+            r, g, cost, K0.size, int(g.option("iterations", 600)), ("H2 bounds", "h2 grid")[i]
         )
-        Kx = K0 + out.x * scale
-        if best is None or out.fun < best[0]:
-            best = (float(out.fun), Kx)
+        Kx = K0 + z * scale
+        if best is None or fx < best[0]:
+            best = (float(fx), Kx)
     assert best is not None
     r.run(
         _Batch(fam, best[1][None], "h2_optimal"),
@@ -336,16 +379,18 @@ def _gen_state_feedback(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) 
             def cost(z: np.ndarray, above: float, Kc: np.ndarray = Kc) -> float:
                 return r.lazy_cost(fam, Kc + z * scale, above)
 
-            res: Any = nelder_mead(cost, z0, maxiter=int(opts["maxiter"]), xatol=1e-6, fatol=1e-9)
+            z = _minimise(r, g, cost, K0.size, int(opts["maxiter"]), c.name)[0]
         else:
-            res = minimize(
-                lambda z, Kc=Kc: r.evaluate_one(fam, Kc + z * scale),
-                z0,
-                method=method,
-                options=opts,
+            z = np.asarray(
+                minimize(
+                    lambda z, Kc=Kc: r.evaluate_one(fam, Kc + z * scale),
+                    z0,
+                    method=method,
+                    options=opts,
+                ).x
             )
         r.run(
-            _Batch(fam, (Kc + res.x * scale)[None], "state_feedback-opt"),
+            _Batch(fam, (Kc + z * scale)[None], "state_feedback-opt"),
             "state_feedback",
             f"u = K x ({method})",
         )

@@ -54,12 +54,14 @@ class NelderMeadResult:
     rejected
         Calls answered above their threshold: trial points rejected whatever their
         exact value (where a lazy cost may have stopped at a bound).
+    converged
+        Whether the tolerance test stopped it (else ``maxiter`` did).
 
     Examples
     --------
     >>> r = nelder_mead(lambda x, above: float(x @ x), np.ones(1), maxiter=50)
-    >>> r.nit, r.nfev, r.rejected
-    (17, 34, 13)
+    >>> r.nit, r.nfev, r.rejected, r.converged
+    (17, 34, 13, True)
     """
 
     x: np.ndarray
@@ -67,6 +69,7 @@ class NelderMeadResult:
     nit: int
     nfev: int
     rejected: int
+    converged: bool = False
 
 
 def nelder_mead(
@@ -76,6 +79,8 @@ def nelder_mead(
     maxiter: int | None = None,
     xatol: float = 1e-4,
     fatol: float = 1e-4,
+    frtol: float = 0.0,
+    initial_simplex: np.ndarray | None = None,
 ) -> NelderMeadResult:
     """Minimise ``cost`` from ``x0`` by scipy's Nelder-Mead, with lazy evaluations.
 
@@ -87,9 +92,14 @@ def nelder_mead(
         ``above`` (``above`` is ``inf`` where the exact value is kept).
     x0
         The start (a 1-d float array).
-    maxiter, xatol, fatol
+    maxiter, xatol, fatol, initial_simplex
         scipy's options (``maxiter`` default ``200 len(x0)``; no limit on evaluations,
-        as scipy has none when ``maxiter`` is given).
+        as scipy has none when ``maxiter`` is given; ``initial_simplex``: ``(N+1, N)``
+        vertices, else scipy's simplex around ``x0``).
+    frtol
+        A relative tolerance on the values: the test on them is
+        ``max |f_best - f_i| <= fatol + frtol |f_best|`` (``0``, the default: scipy's
+        test exactly).
 
     Returns
     -------
@@ -106,12 +116,17 @@ def nelder_mead(
     x0 = np.atleast_1d(np.asarray(x0, dtype=float)).ravel()
     N = len(x0)
     maxit = N * 200 if maxiter is None else int(maxiter)
-    sim = np.empty((N + 1, N), dtype=x0.dtype)
-    sim[0] = x0
-    for k in range(N):
-        y = np.array(x0, copy=True)
-        y[k] = (1 + _NONZDELT) * y[k] if y[k] != 0 else _ZDELT
-        sim[k + 1] = y
+    if initial_simplex is None:
+        sim = np.empty((N + 1, N), dtype=x0.dtype)
+        sim[0] = x0
+        for k in range(N):
+            y = np.array(x0, copy=True)
+            y[k] = (1 + _NONZDELT) * y[k] if y[k] != 0 else _ZDELT
+            sim[k + 1] = y
+    else:
+        sim = np.array(initial_simplex, dtype=float)
+        if sim.shape != (N + 1, N):
+            raise ValueError(f"initial_simplex has shape {sim.shape}; give ({N + 1}, {N})")
     calls = [0, 0]
 
     def f(x: np.ndarray, above: float) -> float:
@@ -131,11 +146,12 @@ def nelder_mead(
     fsim = np.take(fsim, ind, 0)
     sim = np.take(sim, ind, 0)
     iterations = 1
+    converged = False
     while iterations < maxit:
-        if (
-            np.max(np.ravel(np.abs(sim[1:] - sim[0]))) <= xatol
-            and np.max(np.abs(fsim[0] - fsim[1:])) <= fatol
-        ):
+        if np.max(np.ravel(np.abs(sim[1:] - sim[0]))) <= xatol and np.max(
+            np.abs(fsim[0] - fsim[1:])
+        ) <= fatol + (frtol * abs(fsim[0]) if frtol else 0.0):
+            converged = True
             break
         xbar = np.add.reduce(sim[:-1], 0) / N
         xr = (1 + _RHO) * xbar - _RHO * sim[-1]
@@ -174,4 +190,4 @@ def nelder_mead(
         ind = np.argsort(fsim)
         sim = np.take(sim, ind, 0)
         fsim = np.take(fsim, ind, 0)
-    return NelderMeadResult(sim[0], float(np.min(fsim)), iterations, calls[0], calls[1])
+    return NelderMeadResult(sim[0], float(np.min(fsim)), iterations, calls[0], calls[1], converged)

@@ -66,6 +66,8 @@ class _Runner:
         self.failures: list[dict[str, str]] = []
         self.enumerated = 0
         self.solved = 0
+        # one record per optimiser run (generator, start, rule, counts, best, reason)
+        self.optimiser_runs: list[dict[str, Any]] = []
         g = [s.group for s in problem.scenarios]
         self.masks = {grp: np.array([x == grp for x in g]) for grp in problem.groups}
         self._masks_over: dict[tuple[str, ...], np.ndarray] = {}
@@ -134,6 +136,34 @@ class _Runner:
             gap = (v - lim) if c.bound == "max" else (lim - v)
             pen += max(0.0, gap) / max(abs(lim), 1e-9)
         return f * (1.0 + PENALTY * pen) + PENALTY * pen
+
+    def record_optimiser(
+        self,
+        generator: str,
+        start: str,
+        rule: str,
+        nit: int,
+        nfev: int,
+        fun: float,
+        reason: str,
+        legs: tuple[tuple[int, int, float, str], ...],
+    ) -> None:
+        """Record one optimiser run: which rule stopped it, after how much work."""
+        self.optimiser_runs.append(
+            {
+                "generator": generator,
+                "start": start,
+                "rule": rule,
+                "iterations": int(nit),
+                "evaluations": int(nfev),
+                "best_cost": float(fun),
+                "reason": reason,
+                "legs": [
+                    {"iterations": a, "evaluations": b, "best_cost": c, "reason": d}
+                    for a, b, c, d in legs
+                ],
+            }
+        )
 
     # -------------------------------------------------------------- running
     def run(
