@@ -196,6 +196,7 @@ def summarise(result: SearchResult, full: bool = False) -> dict[str, Any]:
         "primary": prim,
         "rows": rows,
         "verdicts": _verdicts(prim, best, rows),
+        "optimiser_runs": [run.as_dict() for run in result.optimiser_runs],
     }
 
 

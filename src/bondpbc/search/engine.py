@@ -256,5 +256,12 @@ def run_search(
             close(client)
     seconds = time.perf_counter() - t0
     return SearchResult.collect(
-        prob, runner.rows, runner.failures, baselines, runner.enumerated, runner.solved, seconds
+        prob,
+        runner.rows,
+        runner.failures,
+        baselines,
+        runner.enumerated,
+        runner.solved,
+        seconds,
+        runner.optimiser_runs,
     )

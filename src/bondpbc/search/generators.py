@@ -94,8 +94,8 @@ def _minimise(
     kw: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
     try:
         rule = RestartRule(iterations=iterations, **kw)
-    except TypeError as exc:
-        raise ParameterError(f"generator '{g.kind}': {exc}; see RestartRule") from None
+    except (TypeError, ValueError, ParameterError) as exc:
+        raise ParameterError(f"generator '{g.kind}': {exc}") from None
     res: RestartedResult = restarted_nelder_mead(cost, z0, rule)
     legs = tuple((leg.nit, leg.nfev, leg.fun, leg.reason) for leg in res.legs)
     r.record_optimiser(g.kind, start, how, res.nit, res.nfev, res.fun, res.reason, legs)
@@ -238,13 +238,14 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
     def h2(Kc: np.ndarray) -> float:
         return float(pr.level * output_norms(pr, Kc)["objective"])
 
-    starts = [K_c[0]]
+    starts = [("the H2-bounds gain", K_c[0])]
     grid = [c for c in r.rows if c.origin == "h2" and c.within_limits]
     if grid:
         prim = r.problem.primary.metric
-        starts.append(np.array(min(grid, key=lambda c: c.objectives[prim]).K))
+        top = min(grid, key=lambda c: c.objectives[prim])
+        starts.append((top.name, np.array(top.K)))
     best: tuple[float, np.ndarray] | None = None
-    for i, K0 in enumerate(starts):
+    for label, K0 in starts:
         scale = np.abs(K0) + 1e-3 * (np.abs(K0).max() + 1e-12)
 
         # scipy's Nelder-Mead steps; a trial point is simulated only as far as it can
@@ -252,9 +253,7 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
         def cost(z: np.ndarray, above: float, K0: np.ndarray = K0, s: np.ndarray = scale) -> float:
             return r.lazy_cost(fam, K0 + z * s, above, h2)
 
-        z, fx = _minimise(
-            r, g, cost, K0.size, int(g.option("iterations", 600)), ("H2 bounds", "h2 grid")[i]
-        )
+        z, fx = _minimise(r, g, cost, K0.size, int(g.option("iterations", 600)), label)
         Kx = K0 + z * scale
         if best is None or fx < best[0]:
             best = (float(fx), Kx)

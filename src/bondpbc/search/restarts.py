@@ -89,15 +89,13 @@ class RestartRule:
                 raise ParameterError(f"restart rule: {key} = {v!r}; give a number >= 0")
         if not self.step > 0:
             raise ParameterError(f"restart rule: step = {self.step!r}; give a number > 0")
-        for key in ("leg_iterations", "iterations"):
-            if int(getattr(self, key)) < 2:
-                raise ParameterError(
-                    f"restart rule: {key} = {getattr(self, key)!r}; give an integer >= 2"
-                )
-        if self.evaluations is not None and int(self.evaluations) < 1:
-            raise ParameterError(
-                f"restart rule: evaluations = {self.evaluations!r}; give an integer >= 1"
-            )
+        for key in ("leg_iterations", "iterations", "evaluations"):
+            v = getattr(self, key)
+            if key == "evaluations" and v is None:
+                continue
+            least = 1 if key == "evaluations" else 2
+            if isinstance(v, bool) or not isinstance(v, int) or v < least:
+                raise ParameterError(f"restart rule: {key} = {v!r}; give an integer >= {least}")
 
 
 @dataclass(frozen=True)
@@ -184,18 +182,18 @@ def restarted_nelder_mead(
     nit = nfev = rejected = 0
     reason = ""
     while True:
-        left = int(rule.iterations) - nit
+        left = rule.iterations - nit
         if left < 2:
             reason = "iteration cap"
             break
-        if rule.evaluations is not None and nfev >= int(rule.evaluations):
+        if rule.evaluations is not None and nfev >= rule.evaluations:
             reason = "evaluation cap"
             break
         simplex = np.vstack([x_best, x_best + rule.step * np.eye(n)])
         out = nelder_mead(
             cost,
             x_best,
-            maxiter=min(int(rule.leg_iterations), left),
+            maxiter=min(rule.leg_iterations, left),
             xatol=rule.xtol,
             fatol=0.0,
             frtol=rule.ftol,

@@ -21,11 +21,65 @@ import numpy as np
 
 from bondpbc.search.problem import DesignProblem
 
-__all__ = ["Candidate", "SearchResult"]
+__all__ = ["Candidate", "OptimiserRun", "SearchResult"]
 
 
 def _num(v: float) -> float | None:
     return float(v) if math.isfinite(v) else None
+
+
+@dataclass(frozen=True)
+class OptimiserRun:
+    """One optimiser run of a generator: its start, how much work and why it stopped.
+
+    Attributes
+    ----------
+    generator, start
+        The generator kind (``h2_optimal``, ``state_feedback``) and which start.
+    rule
+        The stopping rule (the generator's ``stopping`` option: ``restarts`` or
+        ``scipy``).
+    iterations, evaluations, best_cost
+        Nelder-Mead iterations and cost evaluations (over every leg) and the best
+        penalised cost found.
+    reason
+        What stopped it: ``no improvement`` (a restart from the best vertex lowered the
+        cost by no more than the rule's ``improvement``), ``iteration cap``,
+        ``evaluation cap`` or (``scipy``) ``tolerance``.
+    legs
+        ``(iterations, evaluations, best_cost, reason)`` of each leg (``tolerance`` or
+        ``leg cap``); empty for ``scipy``.
+
+    Examples
+    --------
+    >>> run = OptimiserRun("h2_optimal", "H2 bounds", "restarts", 90, 170, 0.68, "no improvement",
+    ...                    ((50, 95, 0.69, "tolerance"), (40, 75, 0.68, "tolerance")))
+    >>> run.as_dict()["legs"][1]["evaluations"]
+    75
+    """
+
+    generator: str
+    start: str
+    rule: str
+    iterations: int
+    evaluations: int
+    best_cost: float
+    reason: str
+    legs: tuple[tuple[int, int, float, str], ...] = ()
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON shape (each leg a ``{iterations, evaluations, best_cost, reason}``)."""
+        keys = ("iterations", "evaluations", "best_cost", "reason")
+        return {
+            "generator": self.generator,
+            "start": self.start,
+            "rule": self.rule,
+            "iterations": self.iterations,
+            "evaluations": self.evaluations,
+            "best_cost": self.best_cost,
+            "reason": self.reason,
+            "legs": [dict(zip(keys, leg, strict=True)) for leg in self.legs],
+        }
 
 
 @dataclass(frozen=True)
@@ -162,6 +216,9 @@ class SearchResult:
         ``enumerated``, ``solved``, ``certified``, ``within_limits``.
     seconds, rate_per_minute
         Wall time and candidates per minute.
+    optimiser_runs
+        Each optimiser run (:class:`OptimiserRun`: iterations, evaluations, best cost
+        and the rule that stopped it), in the order the generators ran them.
 
     Examples
     --------
@@ -182,6 +239,7 @@ class SearchResult:
     counts: Mapping[str, int]
     seconds: float
     rate_per_minute: float
+    optimiser_runs: tuple[OptimiserRun, ...] = ()
 
     @classmethod
     def collect(
@@ -193,6 +251,7 @@ class SearchResult:
         enumerated: int,
         solved: int,
         seconds: float,
+        optimiser_runs: Sequence[OptimiserRun] = (),
     ) -> SearchResult:
         """Rank and count (used by :func:`bondpbc.search.run_search`)."""
         prim = problem.primary.metric
@@ -213,6 +272,7 @@ class SearchResult:
             counts,
             seconds,
             rate,
+            tuple(optimiser_runs),
         )
 
     def table(self) -> Any:
@@ -276,6 +336,7 @@ class SearchResult:
             "failed_checks": self.failed_checks(),
             "seconds": self.seconds,
             "rate_per_minute": self.rate_per_minute,
+            "optimiser_runs": [run.as_dict() for run in self.optimiser_runs],
         }
 
     def failed_checks(self) -> dict[str, int]:
@@ -340,7 +401,21 @@ class SearchResult:
             lines.append("| " + " | ".join(cells) + " |")
         if not self.best:
             lines += ["", "No candidate is certified and within every limit."]
+        lines += self._optimiser_lines()
         return "\n".join(lines) + "\n"
+
+    def _optimiser_lines(self) -> list[str]:
+        """One line per optimiser run: start, work, best cost, the rule that stopped it."""
+        if not self.optimiser_runs:
+            return []
+        out = ["", "Optimiser runs (Nelder-Mead):", ""]
+        for run in self.optimiser_runs:
+            out.append(
+                f"- {run.generator} from {run.start}: {run.iterations} iterations, "
+                f"{run.evaluations} evaluations in {max(len(run.legs), 1)} leg(s), "
+                f"best cost {run.best_cost:.6g}; stopped by {run.reason} ({run.rule})."
+            )
+        return out
 
     def summary(self) -> str:
         """Readable text: counts, the winners (edits or Jd/Rd/Hd, law, gains), baselines."""

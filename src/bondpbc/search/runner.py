@@ -26,7 +26,7 @@ from bondpbc.search.families import (
 from bondpbc.search.problem import (
     DesignProblem,
 )
-from bondpbc.search.result import Candidate
+from bondpbc.search.result import Candidate, OptimiserRun
 from bondpbc.search.single import certify_gain
 
 if TYPE_CHECKING:
@@ -67,7 +67,7 @@ class _Runner:
         self.enumerated = 0
         self.solved = 0
         # one record per optimiser run (generator, start, rule, counts, best, reason)
-        self.optimiser_runs: list[dict[str, Any]] = []
+        self.optimiser_runs: list[OptimiserRun] = []
         g = [s.group for s in problem.scenarios]
         self.masks = {grp: np.array([x == grp for x in g]) for grp in problem.groups}
         self._masks_over: dict[tuple[str, ...], np.ndarray] = {}
@@ -150,19 +150,7 @@ class _Runner:
     ) -> None:
         """Record one optimiser run: which rule stopped it, after how much work."""
         self.optimiser_runs.append(
-            {
-                "generator": generator,
-                "start": start,
-                "rule": rule,
-                "iterations": int(nit),
-                "evaluations": int(nfev),
-                "best_cost": float(fun),
-                "reason": reason,
-                "legs": [
-                    {"iterations": a, "evaluations": b, "best_cost": c, "reason": d}
-                    for a, b, c, d in legs
-                ],
-            }
+            OptimiserRun(generator, start, rule, int(nit), int(nfev), float(fun), reason, legs)
         )
 
     # -------------------------------------------------------------- running
