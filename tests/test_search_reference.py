@@ -1,29 +1,43 @@
-"""The design search on both bundled comfort problems gives today's results.
+"""The design search on both bundled comfort problems gives the recorded results.
 
-Reference: ``tests/data/search_reference_main_0342577.json``, recorded from bondpbc main
-at commit 0342577 (before edit structures were derived once and shared), by
-``run_search(name, progress=False)`` on each bundled problem: the counts, the best
-designs (names, parameters, gains, objectives), the baselines, which edit sets are
-incompatible and which edit candidates are certified.  The search here runs both
-problems in one process, so the second finds every edit structure derived.  The
-optimisers' lean path (scipy's Nelder-Mead steps with lazy trial points, the one-gain
-certificate, the compiled penalised cost; ``tests/test_search_lazy.py``) gives these
-figures unchanged: no figure moved, so no new reference was recorded.
+Reference: ``tests/data/search_reference_6ba1ad0.json``, recorded at commit 6ba1ad0 by
+``tests/data/record_search_reference.py`` from ``run_search(name, progress=False)`` on
+each bundled problem: the counts, the best designs (names, parameters, gains,
+objectives), the baselines, which edit sets are incompatible and which edit candidates
+are certified.  The search here runs both problems in one process, so the second finds
+every edit structure derived.
+
+What moved from ``search_reference_main_0342577.json`` (main at 0342577), and why: the
+optimisers' stopping rule changed (Nelder-Mead restarted from its best vertex with
+tolerances relative to the problem, :mod:`bondpbc.search.restarts`, instead of one run
+with absolute tolerances from a simplex of 0.025 % of the gains).  The recorder refused
+unless the old rule (``stopping = "scipy"``) still gives the old reference to 1e-9 and
+every candidate of the other generators is unchanged.  Moved: the ``h2_optimal`` and
+``state_feedback`` candidates, hence the best designs (quarter_car_comfort's best
+``wk_rms_acceleration`` 0.80629878 -> 0.80192323, -0.54 %; Table 5.1's 0.61743187 ->
+0.61662005, -0.13 %), the ``h2_optimal`` baseline (0.80867548 -> 0.80192754, -0.83 %;
+0.62631408 -> 0.61749523, -1.41 %) and the certified / within-limits counts (2231 ->
+1941 and 601 -> 465; 2311 -> 2220 and 746 -> 736: the random gains of
+``state_feedback`` are drawn around the best candidate so far, the optimiser's).  The
+file's ``moved`` entry has these figures and both rules' optimiser runs.
+``test_the_old_rule_still_gives_the_old_reference`` keeps the old rule honest.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from bondpbc.search import run_search
+from bondpbc.search import load_problem, run_search
 from bondpbc.search.structures import cache_size, clear_cache
 
-REFERENCE = Path(__file__).parent / "data" / "search_reference_main_0342577.json"
+REFERENCE = Path(__file__).parent / "data" / "search_reference_6ba1ad0.json"
+OLD_REFERENCE = Path(__file__).parent / "data" / "search_reference_main_0342577.json"
 TOL = 1e-9
 
 
@@ -41,14 +55,34 @@ def _same(old: dict[str, Any], c: Any) -> None:
     assert all(_close(a, b) for a, b in zip(old["K"], c.K, strict=True)), (old["K"], c.K)
 
 
+def _old_rule(name: str) -> Any:
+    p = load_problem(name)
+    gens = tuple(
+        replace(g, options={**g.options, "stopping": "scipy"})
+        if g.kind in ("h2_optimal", "state_feedback")
+        else g
+        for g in p.generators
+    )
+    return replace(p, generators=gens)
+
+
 @pytest.mark.slow
 def test_both_bundled_problems_reproduce_the_recorded_results() -> None:
-    ref = json.loads(REFERENCE.read_text(encoding="utf-8"))
+    _check(REFERENCE, lambda name: name)
+
+
+@pytest.mark.slow
+def test_the_old_rule_still_gives_the_old_reference() -> None:
+    _check(OLD_REFERENCE, _old_rule)
+
+
+def _check(path: Path, problem: Any) -> None:
+    ref = json.loads(path.read_text(encoding="utf-8"))
     clear_cache()
     for name in ("quarter_car_comfort", "quarter_car_table51_comfort"):
         old = ref[name]
         before = cache_size()
-        r = run_search(name, progress=False)
+        r = run_search(problem(name), progress=False)
         if before:  # the second problem: the same graph, every structure already derived
             assert cache_size() == before
         assert dict(r.counts) == old["counts"]
