@@ -20,7 +20,9 @@ every candidate of the other generators is unchanged.  Moved: the ``h2_optimal``
 1941 and 601 -> 465; 2311 -> 2220 and 746 -> 736: the random gains of
 ``state_feedback`` are drawn around the best candidate so far, the optimiser's).  The
 file's ``moved`` entry has these figures and both rules' optimiser runs.
-``test_the_old_rule_still_gives_the_old_reference`` keeps the old rule honest.
+``test_the_old_rule_still_gives_the_old_reference`` keeps the old rule honest, and
+``test_restarts_halve_the_evaluations_and_lose_nothing`` recomputes the conditions of
+the change from both rules' runs.
 """
 
 from __future__ import annotations
@@ -66,25 +68,67 @@ def _old_rule(name: str) -> Any:
     return replace(p, generators=gens)
 
 
-@pytest.mark.slow
-def test_both_bundled_problems_reproduce_the_recorded_results() -> None:
-    _check(REFERENCE, lambda name: name)
+PROBLEMS = ("quarter_car_comfort", "quarter_car_table51_comfort")
 
 
-@pytest.mark.slow
-def test_the_old_rule_still_gives_the_old_reference() -> None:
-    _check(OLD_REFERENCE, _old_rule)
-
-
-def _check(path: Path, problem: Any) -> None:
-    ref = json.loads(path.read_text(encoding="utf-8"))
+@pytest.fixture(scope="module")
+def searches() -> dict[str, dict[str, Any]]:
+    """Both problems under both rules, in one process (structures derived once)."""
     clear_cache()
-    for name in ("quarter_car_comfort", "quarter_car_table51_comfort"):
+    out: dict[str, dict[str, Any]] = {"new": {}, "old": {}}
+    for rule, problem in (("new", lambda name: name), ("old", _old_rule)):
+        for name in PROBLEMS:
+            before = cache_size()
+            out[rule][name] = run_search(problem(name), progress=False)
+            if before:  # the same graph: every structure already derived
+                assert cache_size() == before
+    return out
+
+
+@pytest.mark.slow
+def test_both_bundled_problems_reproduce_the_recorded_results(searches) -> None:
+    _check(REFERENCE, searches["new"])
+
+
+@pytest.mark.slow
+def test_the_old_rule_still_gives_the_old_reference(searches) -> None:
+    _check(OLD_REFERENCE, searches["old"])
+
+
+@pytest.mark.slow
+def test_restarts_halve_the_evaluations_and_lose_nothing(searches) -> None:
+    """The conditions of the rule's change, recomputed: every optimiser run at least as
+    good as the old rule's same run (0.05 % allowed), the evaluations of each search
+    halved or better, and the search's must-shows (the best within 1 % of the H2-optimal
+    state feedback, below passive and the tuned skyhook, all within the limits)."""
+    total = {"new": 0, "old": 0}
+    for name in PROBLEMS:
+        new, old = searches["new"][name], searches["old"][name]
+        assert len(new.optimiser_runs) == len(old.optimiser_runs) == 4
+        for a, b in zip(new.optimiser_runs, old.optimiser_runs, strict=True):
+            assert (a.generator, a.rule, b.rule) == (b.generator, "restarts", "scipy")
+            assert a.best_cost <= b.best_cost * (1 + 5e-4), (name, a, b)
+            assert a.reason in ("no improvement", "iteration cap", "evaluation cap")
+        total["new"] += sum(x.evaluations for x in new.optimiser_runs)
+        total["old"] += sum(x.evaluations for x in old.optimiser_runs)
+        prim = new.problem.primary.metric
+        best = new.best[0]
+        assert best.within_limits
+        assert best.objectives[prim] <= old.best[0].objectives[prim] * (1 + 5e-4)
+        h2 = new.baselines["h2_optimal"]
+        assert h2.within_limits and best.objectives[prim] <= 1.01 * h2.objectives[prim]
+        for k in ("passive", "skyhook"):
+            assert new.baselines[k].within_limits
+            assert best.objectives[prim] < new.baselines[k].objectives[prim]
+        assert not new.baselines["thesis"].within_limits  # the thesis's law breaks them
+    assert total["new"] <= total["old"] / 2, total
+
+
+def _check(path: Path, results: dict[str, Any]) -> None:
+    ref = json.loads(path.read_text(encoding="utf-8"))
+    for name in PROBLEMS:
         old = ref[name]
-        before = cache_size()
-        r = run_search(problem(name), progress=False)
-        if before:  # the second problem: the same graph, every structure already derived
-            assert cache_size() == before
+        r = results[name]
         assert dict(r.counts) == old["counts"]
         assert [c.name for c in r.best] == [c["name"] for c in old["best"]]
         for o, c in zip(old["best"], r.best, strict=True):
