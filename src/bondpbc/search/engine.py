@@ -19,6 +19,13 @@ first failing check.  Generators (``[[generators]]`` of the problem file):
   ``scipy.optimize.minimize`` run (Nelder-Mead by default) on the problem's own
   objective with the limits as penalties.
 
+Both Nelder-Mead generators stop by the rule of :mod:`bondpbc.search.restarts` (legs
+restarted from the best vertex until a restart gains no more than ``improvement``
+relative; options ``step``, ``xtol``, ``ftol``, ``improvement``, ``leg_iterations``,
+``evaluations``, with ``iterations`` the budget), or ``stopping = "scipy"`` for one run
+of scipy's absolute tolerances; ``SearchResult.optimiser_runs`` says which rule stopped
+each run.
+
 Examples
 --------
 >>> from bondpbc.search.problem import load_problem
