@@ -62,7 +62,9 @@ class RestartRule:
         Iterations of one leg at most (then it restarts, or the run stops by the rule
         above).
     iterations, evaluations
-        The run's budget over all legs (``evaluations``: ``None`` for none).
+        The run's budget over all legs (``evaluations``: ``None`` for none; checked
+        before each leg, so the last leg may pass it).  A cost whose best value is 0
+        never meets the relative tests: such a run ends at its budget.
 
     Examples
     --------
