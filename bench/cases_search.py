@@ -40,8 +40,9 @@ CPU.  Run the bench with another tree on ``PYTHONPATH`` for the old path's figur
 ``search_task_forked``: each bundled search (``report.design_search.search_task``) in a
 process forked after ``prepare`` (as the report runs them; the set-up untimed):
 ``annotate`` adds each search's CPU seconds in its process (``cpu_seconds``, the target
-of issue 11's searches: <= 2 s each) and its best objective.  Run the bench with another
-tree on ``PYTHONPATH`` for the old path's figures.
+of issue 11's searches: <= 2 s each), its best objective and its optimisers' evaluations
+(``optimiser_evaluations``, from ``SearchResult.optimiser_runs``; null on an older
+tree).  Run the bench with another tree on ``PYTHONPATH`` for the old path's figures.
 
 Examples
 --------
@@ -272,6 +273,8 @@ def _forked() -> None:
             t0 = time.process_time()
             out = search_task(name)
             msg = [time.process_time() - t0, out["rows"][0]["objectives"][out["primary"]]]
+            # the optimisers' evaluations (a tree before SearchResult.optimiser_runs: none)
+            msg.append(sum(x["evaluations"] for x in out.get("optimiser_runs", ())) or None)
             os.write(w, json.dumps(msg).encode())
             os._exit(0)
         os.close(w)
@@ -365,9 +368,13 @@ def annotate(records: list[dict[str, Any]]) -> list[str]:
             got = _STATE["forked"]
             rec["cpu_seconds"] = {k: round(v[0], 3) for k, v in got.items()}
             rec["best_objective"] = {k: v[1] for k, v in got.items()}
+            rec["optimiser_evaluations"] = {k: v[2] for k, v in got.items()}
             out.append(
                 "search_task_forked: "
-                + ", ".join(f"{k} {v[0]:.2f} s CPU (best {v[1]:.6g})" for k, v in got.items())
+                + ", ".join(
+                    f"{k} {v[0]:.2f} s CPU (best {v[1]:.6g}, optimiser evaluations {v[2]})"
+                    for k, v in got.items()
+                )
             )
             continue
         if rec.get("case") == "search_bundled_fresh" and _STATE.get("fresh"):
