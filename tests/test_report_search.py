@@ -247,3 +247,27 @@ def test_iso_rows_are_means_over_the_seeds() -> None:
     assert row["wk_rms_acceleration"] == pytest.approx(np.mean(wk), rel=1e-12)
     assert row["wk_rms_acceleration_min"] == pytest.approx(min(wk), rel=1e-12)
     assert row["wk_rms_acceleration_max"] == pytest.approx(max(wk), rel=1e-12)
+
+
+def test_optimiser_runs_are_shown_as_run() -> None:
+    """Each Nelder-Mead run's work and stopping reason reach the Markdown section as
+    recorded; a smaller iteration budget changes them."""
+    p = load_problem("quarter_car_comfort")
+    shown = {}
+    for cap in (4, 40):
+        h2o = GeneratorSpec("h2_optimal", {"iterations": cap})
+        small = replace(p, scenarios=p.scenarios[:3], generators=(p.generators[0], h2o))
+        s = search_task(small)
+        runs = s["optimiser_runs"]
+        assert runs and all(r["generator"] == "h2_optimal" for r in runs)
+        assert all(r["iterations"] <= cap for r in runs)
+        md = render({"design_search": {"problems": [s]}})
+        for r in runs:
+            row = (
+                f"| h2_optimal | {r['start']} | {r['rule']} | {r['iterations']} | "
+                f"{r['evaluations']} | {len(r['legs']) or '-'} | {r['best_cost']:.6g} | "
+                f"{r['reason']} |"
+            )
+            assert row in md
+        shown[cap] = [(r["iterations"], r["evaluations"]) for r in runs]
+    assert shown[4] != shown[40]

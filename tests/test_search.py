@@ -220,3 +220,20 @@ def test_thesis_baseline_is_shown_as_published_and_under_the_same_bound() -> Non
     assert not same.constraints["peak_control"][2] and not pub.constraints["peak_control"][2]
     assert "without actuator saturation" in pub.structure
     assert "same actuator bound" in same.structure
+
+
+def test_problem_built_in_python_refuses_an_objective_over_a_missing_group() -> None:
+    """The TOML route names the file line; a problem built or changed in Python (here with
+    ``dataclasses.replace``) is refused too, naming the objective and the group, instead of
+    a KeyError in the middle of the search."""
+    from dataclasses import replace
+
+    from bondpbc.errors import ParameterError
+
+    p = load_problem("quarter_car_comfort")
+    bumps = tuple(s for s in p.scenarios if s.group == "bump")
+    with pytest.raises(
+        ParameterError, match=r"'wk_rms_acceleration'.*\['road'\].*groups: \['bump'\]"
+    ):
+        replace(p, scenarios=bumps)
+    assert replace(p, scenarios=p.scenarios[:3]).groups == ("bump", "road")

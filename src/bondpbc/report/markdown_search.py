@@ -89,6 +89,38 @@ def _designs(p: dict[str, Any]) -> Table:
     )
 
 
+def _optimiser_runs(runs: list[dict[str, Any]]) -> Table:
+    """One row per optimiser run: its start, the work it took and what stopped it."""
+    rows = []
+    for r in runs:
+        legs = r.get("legs", [])
+        rows.append(
+            (
+                r["generator"],
+                r["start"],
+                r["rule"],
+                r["iterations"],
+                r["evaluations"],
+                len(legs) if legs else "-",
+                f"{r['best_cost']:.6g}",
+                r["reason"],
+            )
+        )
+    return Table(
+        (
+            "generator",
+            "start",
+            "rule",
+            "iterations",
+            "evaluations",
+            "legs",
+            "best penalised cost",
+            "stopped by",
+        ),
+        tuple(rows),
+    )
+
+
 def search_blocks(data: dict[str, Any]) -> list[Block]:
     """The section: counts of every problem, then per problem its designs and verdicts.
 
@@ -100,6 +132,11 @@ def search_blocks(data: dict[str, Any]) -> list[Block]:
     >>> bs = search_blocks({"problems": [p]})
     >>> bs[2].rows[0][:5]
     ('q', 3, 3, 2, 1)
+    >>> p["optimiser_runs"] = [{"generator": "h2_optimal", "start": "H2 bounds",
+    ...     "rule": "restarts", "iterations": 90, "evaluations": 170, "best_cost": 0.68,
+    ...     "reason": "no improvement", "legs": [{}, {}]}]
+    >>> search_blocks({"problems": [p]})[-2].rows[0][3:]
+    (90, 170, 2, '0.68', 'no improvement')
     """
     out: list[Block] = [Heading(2, SECTION)]
     if "skipped" in data or not data.get("problems"):
@@ -136,5 +173,8 @@ def search_blocks(data: dict[str, Any]) -> list[Block]:
             )
         if p["rows"]:
             out.append(_designs(p))
+        if p.get("optimiser_runs"):
+            out.append(Para("Optimiser runs (Nelder-Mead; the stopping rule of each):"))
+            out.append(_optimiser_runs(p["optimiser_runs"]))
         out.append(Bullets(tuple(p["verdicts"])))
     return out

@@ -24,6 +24,8 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Literal
 
+from bondpbc.errors import ParameterError
+
 __all__ = [
     "CONSTRAINT_METRICS",
     "METRICS",
@@ -255,6 +257,12 @@ class DesignProblem:
     ...                   (Objective("peak_body_velocity"),))
     >>> p.primary.metric, p.groups
     ('peak_body_velocity', ('bump',))
+    >>> DesignProblem("t", "quarter_car", p.scenarios, (Objective("rms_control", ("road",)),))
+    Traceback (most recent call last):
+    ...
+    bondpbc.errors.ParameterError: problem 't': objective 'rms_control' is taken over the \
+scenario group(s) ['road'], but no scenario is in them (groups: ['bump']); add such a \
+scenario or change its 'over'
     """
 
     name: str
@@ -273,6 +281,16 @@ class DesignProblem:
     def __post_init__(self) -> None:
         for k in ("scenarios", "objectives", "constraints", "generators"):
             object.__setattr__(self, k, tuple(getattr(self, k)))
+        known = self.groups
+        for kind, items in (("objective", self.objectives), ("constraint", self.constraints)):
+            for item in items:
+                missing = [g for g in item.over if g not in known]
+                if missing:
+                    raise ParameterError(
+                        f"problem '{self.name}': {kind} '{item.metric}' is taken over the "
+                        f"scenario group(s) {missing}, but no scenario is in them (groups: "
+                        f"{list(known)}); add such a scenario or change its 'over'"
+                    )
 
     @property
     def primary(self) -> Objective:
