@@ -12,6 +12,7 @@ from PIL import Image
 from bondpbc.bondgraph import load_model
 from bondpbc.drawing import draw, save_drawing
 from bondpbc.report import figures
+from bondpbc.report._fig_mpl import new_figure
 
 
 def _pixels(data: bytes | Path) -> np.ndarray:
@@ -21,8 +22,7 @@ def _pixels(data: bytes | Path) -> np.ndarray:
 
 
 def test_figure_png_has_the_default_encodings_pixels(tmp_path: Path) -> None:
-    plt = figures._plt()
-    fig, ax = plt.subplots(figsize=(4.0, 3.0))
+    fig, ax = new_figure((4.0, 3.0))
     v = np.linspace(-15.0, 14.9, 1200)
     ax.plot(v, figures.lugre_steady_state(v)[1])
     ax.set_title("Fig. 5.2 (test)")

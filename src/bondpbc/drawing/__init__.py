@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 from bondpbc._lazy import attach
 
 if TYPE_CHECKING:
-    from bondpbc.drawing.bondgraph import draw, draw_svg, layout, save_drawing
+    from bondpbc.drawing.bondgraph import draw, draw_svg, layout, save_drawing, save_drawings
 
 #: public name -> the module that defines it (imported on first use, PEP 562)
 _LAZY = {
@@ -24,6 +24,7 @@ _LAZY = {
     "draw_svg": "bondpbc.drawing.bondgraph",
     "layout": "bondpbc.drawing.bondgraph",
     "save_drawing": "bondpbc.drawing.bondgraph",
+    "save_drawings": "bondpbc.drawing.bondgraph",
 }
 
 __all__ = [
@@ -31,6 +32,7 @@ __all__ = [
     "draw_svg",
     "layout",
     "save_drawing",
+    "save_drawings",
 ]
 
 __getattr__, __dir__ = attach(__name__, _LAZY, globals())

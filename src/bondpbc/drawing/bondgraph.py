@@ -27,7 +27,7 @@ from bondpbc.bondgraph.causality import Causality, assign_causality
 from bondpbc.bondgraph.graph import BondGraph
 from bondpbc.errors import BondPBCError, GraphError, OutputError
 
-__all__ = ["draw", "draw_svg", "layout", "save_drawing"]
+__all__ = ["draw", "draw_svg", "layout", "save_drawing", "save_drawings"]
 
 _SPINE_KINDS = {"0", "1", "TF", "GY", "MTF", "MGY"}
 
@@ -114,6 +114,17 @@ def layout(graph: BondGraph) -> dict[str, tuple[float, float]]:
     return pos
 
 
+def _new_axes(figsize: tuple[float, float]) -> Any:
+    """One axes on a new figure with an Agg canvas (what ``pyplot.subplots`` draws, without
+    ``pyplot``: no figure manager to close, no ``pyplot`` import)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    FigureCanvasAgg(fig)
+    return fig.add_subplot()
+
+
 def _label(kind: str, name: str, graph: BondGraph) -> str:
     if kind in ("0", "1"):
         return kind
@@ -141,11 +152,6 @@ def draw(graph: BondGraph | Any, ax: Any = None, causality: bool = True) -> Any:
     >>> fig.axes[0].get_title()
     'mass_spring: 4 elements, 3 bonds, causal strokes from SCAP'
     """
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
     if not isinstance(graph, BondGraph):
         name = getattr(graph, "name", type(graph).__name__)
         raise GraphError(
@@ -158,8 +164,7 @@ def draw(graph: BondGraph | Any, ax: Any = None, causality: bool = True) -> Any:
     if ax is None:
         w = max(4.0, 1.1 * (max(xs) - min(xs) + 2))
         h = max(3.0, 1.0 * (max(ys) - min(ys) + 2))
-        fig, ax = plt.subplots(figsize=(min(w, 18.0), min(h, 12.0)))
-        plt.close(fig)
+        ax = _new_axes((min(w, 18.0), min(h, 12.0)))
     fig = ax.figure
     caus: Causality | None = None
     note = "causal strokes from SCAP"
@@ -222,6 +227,24 @@ def draw(graph: BondGraph | Any, ax: Any = None, causality: bool = True) -> Any:
     return fig
 
 
+def _formats(paths: tuple[Path, ...]) -> list[str]:
+    fmts = [p.suffix.lower().lstrip(".") for p in paths]
+    for p, fmt in zip(paths, fmts, strict=True):
+        if fmt not in ("svg", "png"):
+            raise OutputError(f"'{p}': draw writes .svg or .png files; change the suffix")
+    return fmts
+
+
+def _write(fig: Any, path: Path, fmt: str) -> Path:
+    from bondpbc.report.output import atomic_write
+
+    buf = io.BytesIO()
+    # PNG: zlib level 2, the pixels of the default level in 40 % less encoding time
+    extra = {"pil_kwargs": {"compress_level": 2}} if fmt == "png" else {}
+    fig.savefig(buf, format=fmt, dpi=110, **extra)
+    return atomic_write(path, buf.getvalue())
+
+
 def save_drawing(graph: BondGraph | Any, path: str | Path) -> Path:
     """Draw ``graph`` into ``path`` (``.svg`` or ``.png``, written atomically).
 
@@ -241,17 +264,35 @@ def save_drawing(graph: BondGraph | Any, path: str | Path) -> Path:
     ...     p.read_text()[:5]
     '<?xml'
     """
-    from bondpbc.report.output import atomic_write
+    return save_drawings(graph, path)[0]
 
-    out = Path(path)
-    fmt = out.suffix.lower().lstrip(".")
-    if fmt not in ("svg", "png"):
-        raise OutputError(f"'{out}': draw writes .svg or .png files; change the suffix")
-    buf = io.BytesIO()
-    # PNG: zlib level 2, the pixels of the default level in 40 % less encoding time
-    extra = {"pil_kwargs": {"compress_level": 2}} if fmt == "png" else {}
-    draw(graph).savefig(buf, format=fmt, dpi=110, **extra)
-    return atomic_write(out, buf.getvalue())
+
+def save_drawings(graph: BondGraph | Any, *paths: str | Path) -> tuple[Path, ...]:
+    """Draw ``graph`` once and write it into each of ``paths`` (``.svg`` or ``.png``, each
+    written atomically): the files :func:`save_drawing` writes one by one, for one layout,
+    causality assignment and figure.
+
+    Raises
+    ------
+    OutputError
+        A suffix other than ``.svg`` or ``.png`` (before anything is drawn or written).
+    GraphError
+        ``graph`` is not a bond graph (e.g. a port-Hamiltonian model file).
+
+    Examples
+    --------
+    >>> import tempfile, pathlib
+    >>> from bondpbc.bondgraph import load_model
+    >>> with tempfile.TemporaryDirectory() as d:
+    ...     d = pathlib.Path(d)
+    ...     ps = save_drawings(load_model("mass_spring"), d / "g.png", d / "g.svg")
+    ...     [p.name for p in ps]
+    ['g.png', 'g.svg']
+    """
+    out = tuple(Path(p) for p in paths)
+    fmts = _formats(out)
+    fig = draw(graph)
+    return tuple(_write(fig, p, fmt) for p, fmt in zip(out, fmts, strict=True))
 
 
 def draw_svg(graph: BondGraph) -> str:

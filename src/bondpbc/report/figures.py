@@ -23,10 +23,18 @@ from typing import Any
 import numpy as np
 
 from bondpbc.cases import traction
+from bondpbc.report._fig_mpl import (
+    PNG_COMPRESS_LEVEL,
+    gc_paused,
+    new_figure,
+    save_png_svg,
+    settle,
+)
 from bondpbc.report.runs import BumpRun, TractionRun
 
 __all__ = [
     "FIG52_PARAMS",
+    "PNG_COMPRESS_LEVEL",
     "event_window",
     "fig_bump",
     "fig_invariant_set",
@@ -35,6 +43,7 @@ __all__ = [
     "invariant_grids",
     "load_matplotlib",
     "lugre_steady_state",
+    "report_figures",
 ]
 
 #: thesis figure 5.2: k0 = 100, theta = 1, mu_c = 0.8, mu_s = 1.5, v_s = 5, alpha = 2
@@ -48,47 +57,31 @@ FIG52_PARAMS: Mapping[str, float] = {
 }
 
 
-def _plt() -> Any:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def load_matplotlib() -> None:
-    """Import matplotlib (the Agg backend) and its font list now.
+    """Import matplotlib (a figure, the Agg and SVG canvases) and its font list now.
 
     ``reproduce`` calls it before forking the figure worker, so that the import (and, on
     a first run, the font cache) is done once, in the parent, and shared by the worker
-    and the parent's own traction figure instead of done by each.
+    and the parent's own traction figure instead of done by each.  ``pyplot`` is not
+    imported: the figures are drawn without it (:mod:`bondpbc.report._fig_mpl`).
 
     Examples
     --------
     >>> load_matplotlib()
-    >>> import sys; "matplotlib.pyplot" in sys.modules
+    >>> import sys; "matplotlib.backends.backend_svg" in sys.modules
     True
     """
-    _plt()
+    import matplotlib.backends.backend_agg
+    import matplotlib.backends.backend_svg
+    import matplotlib.figure  # noqa: F401
     from matplotlib import font_manager
 
     font_manager.findfont("DejaVu Sans")
 
 
-#: zlib level of the PNG files: the same pixels as PIL's default (6), 40 % less encoding
-#: time, 9 % more bytes (a bump figure: 38 -> 22 ms, 97 -> 105 kB, measured)
-PNG_COMPRESS_LEVEL = 2
-
-
 def _save(fig: Any, out_dir: str | Path, stem: str) -> tuple[Path, Path]:
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    png, svg = out / f"{stem}.png", out / f"{stem}.svg"
-    fig.savefig(png, dpi=90, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
-    fig.savefig(svg)
-    _plt().close(fig)
-    return png, svg
+    with gc_paused():
+        return save_png_svg(fig, out_dir, stem)
 
 
 def lugre_steady_state(
@@ -122,11 +115,10 @@ def fig_lugre_steady_state(out_dir: str | Path) -> tuple[Path, Path]:
     ...     fig_lugre_steady_state(d)[0].name
     'fig5_2_lugre_steady_state.png'
     """
-    plt = _plt()
     v = np.linspace(-15.0, 15.0, 1201)
     v = v[v != 0.0]
     _, f = lugre_steady_state(v)
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    fig, ax = new_figure((5.5, 3.6))
     ax.plot(v, f, lw=1.5)
     ax.axhline(0.0, color="0.6", lw=0.6)
     ax.set_xlabel("relative velocity v [m/s]")
@@ -136,7 +128,7 @@ def fig_lugre_steady_state(out_dir: str | Path) -> tuple[Path, Path]:
     )
     ax.set_ylim(-1.6, 1.6)
     ax.grid(True, alpha=0.3)
-    fig.tight_layout()
+    settle(fig)
     return _save(fig, out_dir, "fig5_2_lugre_steady_state")
 
 
@@ -177,11 +169,10 @@ def fig_invariant_set(out_dir: str | Path, mu_hat_s: float | None = None) -> tup
     ...     fig_invariant_set(d)[1].suffix
     '.svg'
     """
-    plt = _plt()
     p = traction.vehicle_params()
     mr = traction.relative_mass(p)
     P, Z, f_bound, zeta = invariant_grids(p, mu_hat_s)
-    fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.8))
+    fig, axes = new_figure((9.5, 3.8), 1, 2)
     for ax, data, title, bar in (
         (
             axes[0],
@@ -202,7 +193,7 @@ def fig_invariant_set(out_dir: str | Path, mu_hat_s: float | None = None) -> tup
         f"Fig. 5.3: invariant sets (m_r = {mr:.3f} kg, Fn = {p['Fn']:.1f} N); white: level 0",
         fontsize=9,
     )
-    fig.tight_layout()
+    settle(fig)
     return _save(fig, out_dir, "fig5_3_invariant_set")
 
 
@@ -248,10 +239,9 @@ def fig_bump(
     """
     from bondpbc.cases import suspension
 
-    plt = _plt()
     ps = suspension.PARAMETER_SETS[passive.set_key]
     pv = suspension.plant(passive.set_key).params
-    fig, axes = plt.subplots(4, 1, figsize=(8, 8.5), sharex=True)
+    fig, axes = new_figure((8, 8.5), 4, 1, sharex=True)
     r0, r1 = passive.result, controlled.result
     om = math.pi * passive.speed / ps.d
     vin = np.where(r0.t * passive.speed / ps.d <= 1.0, om * ps.h * np.cos(om * r0.t), 0.0)
@@ -284,7 +274,7 @@ def fig_bump(
         f"t in [0, {t_end:g}] s of [0, {r0.t[-1]:g}] s",
         fontsize=9,
     )
-    fig.tight_layout()
+    settle(fig)
     return _save(fig, out_dir, f"fig{number.replace('.', '_')}_{passive.set_key}")
 
 
@@ -297,8 +287,7 @@ def fig_traction(runs: Mapping[str, TractionRun], out_dir: str | Path) -> tuple[
     >>> fig_traction.__name__
     'fig_traction'
     """
-    plt = _plt()
-    fig, axes = plt.subplots(3, 1, figsize=(7.5, 7.5), sharex=True)
+    fig, axes = new_figure((7.5, 7.5), 3, 1, sharex=True)
     labels = {
         "energy_shaping": "energy shaping",
         "open_loop": "open-loop torque",
@@ -347,7 +336,7 @@ def fig_traction(runs: Mapping[str, TractionRun], out_dir: str | Path) -> tuple[
     fig.suptitle(
         f"Traction from rest on the full LuGre wheel, target v_r* = {target:g} m/s", fontsize=9
     )
-    fig.tight_layout(rect=(0.0, 0.04, 1.0, 1.0))
+    settle(fig, rect=(0.0, 0.04, 1.0, 1.0))
     return _save(fig, out_dir, "fig_traction")
 
 
@@ -360,3 +349,38 @@ def all_paths(paths: Sequence[tuple[Path, Path]]) -> list[str]:
     ['a.png', 'a.svg']
     """
     return [str(x) for pair in paths for x in pair]
+
+
+def report_figures(
+    out_dir: str | Path, bumps: Mapping[tuple[str, str, int], BumpRun], sets: Sequence[str]
+) -> list[str]:
+    """Every figure of the report but the traction one, written into ``out_dir``.
+
+    Figures 5.2 and 5.3, 5.7 (2 m/s) and 5.8 (10 m/s) for each parameter set in ``sets``
+    (``bumps[set, "passive" | "thesis", speed]``) and the quarter-car bond graph, each as
+    PNG and SVG; the paths written, in that order.  The cyclic garbage collector is paused
+    while they are drawn (:func:`~bondpbc.report._fig_mpl.gc_paused`).
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> with tempfile.TemporaryDirectory() as d:  # no parameter set: 5.2, 5.3, the graph
+    ...     [Path(p).name for p in report_figures(d, {}, ())][-2:]
+    ['bondgraph_quarter_car.png', 'bondgraph_quarter_car.svg']
+    """
+    from bondpbc.bondgraph import load_model
+    from bondpbc.drawing import save_drawings
+
+    out = Path(out_dir)
+    with gc_paused():
+        paths = [fig_lugre_steady_state(out), fig_invariant_set(out)]
+        for s in sets:
+            for v, num in ((2, "5.7"), (10, "5.8")):
+                paths.append(fig_bump(bumps[s, "passive", v], bumps[s, "thesis", v], out, num))
+        png, svg = save_drawings(
+            load_model("quarter_car"),
+            out / "bondgraph_quarter_car.png",
+            out / "bondgraph_quarter_car.svg",
+        )
+        paths.append((png, svg))
+    return all_paths(paths)

@@ -391,21 +391,7 @@ def _compute_all(
 
 def _figures(out: Path, bumps: Any) -> list[str]:
     """Every figure but the traction one (drawn when the engine's runs are in)."""
-    paths = [figures.fig_lugre_steady_state(out), figures.fig_invariant_set(out)]
-    for s in SETS:
-        for v, num in ((2, "5.7"), (10, "5.8")):
-            paths.append(figures.fig_bump(bumps[s, "passive", v], bumps[s, "thesis", v], out, num))
-    from bondpbc.bondgraph import load_model
-    from bondpbc.drawing import save_drawing
-
-    qc = load_model("quarter_car")
-    paths.append(
-        (
-            save_drawing(qc, out / "bondgraph_quarter_car.png"),
-            save_drawing(qc, out / "bondgraph_quarter_car.svg"),
-        )
-    )
-    return figures.all_paths(paths)
+    return figures.report_figures(out, bumps, SETS)
 
 
 def reproduce(
