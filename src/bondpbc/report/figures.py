@@ -1,8 +1,10 @@
 """The report's figures (matplotlib, Agg backend): thesis 5.2, 5.3, 5.7, 5.8 and traction.
 
 Every function draws one figure, writes it as PNG and SVG into ``out_dir`` and returns the
-paths written.  Nothing is shown on screen and no global matplotlib state is changed
-beyond selecting the Agg backend.
+paths written.  Nothing is shown on screen and no global matplotlib state is changed:
+the figures are drawn without ``pyplot``, each file in one draw, with the cyclic garbage
+collector paused while a figure is made (:mod:`bondpbc.report._fig_mpl` says why and what
+each of these saves; the pixels are those of the usual ``pyplot`` route).
 
 Examples
 --------
@@ -80,8 +82,7 @@ def load_matplotlib() -> None:
 
 
 def _save(fig: Any, out_dir: str | Path, stem: str) -> tuple[Path, Path]:
-    with gc_paused():
-        return save_png_svg(fig, out_dir, stem)
+    return save_png_svg(fig, out_dir, stem)
 
 
 def lugre_steady_state(
@@ -115,21 +116,22 @@ def fig_lugre_steady_state(out_dir: str | Path) -> tuple[Path, Path]:
     ...     fig_lugre_steady_state(d)[0].name
     'fig5_2_lugre_steady_state.png'
     """
-    v = np.linspace(-15.0, 15.0, 1201)
-    v = v[v != 0.0]
-    _, f = lugre_steady_state(v)
-    fig, ax = new_figure((5.5, 3.6))
-    ax.plot(v, f, lw=1.5)
-    ax.axhline(0.0, color="0.6", lw=0.6)
-    ax.set_xlabel("relative velocity v [m/s]")
-    ax.set_ylabel("steady-state F / Fn = sigma0 z_ss [-]")
-    ax.set_title(
-        "Fig. 5.2: k0 = 100, theta = 1, mu_c = 0.8, mu_s = 1.5, v_s = 5, alpha = 2", fontsize=8
-    )
-    ax.set_ylim(-1.6, 1.6)
-    ax.grid(True, alpha=0.3)
-    settle(fig)
-    return _save(fig, out_dir, "fig5_2_lugre_steady_state")
+    with gc_paused():
+        v = np.linspace(-15.0, 15.0, 1201)
+        v = v[v != 0.0]
+        _, f = lugre_steady_state(v)
+        fig, ax = new_figure((5.5, 3.6))
+        ax.plot(v, f, lw=1.5)
+        ax.axhline(0.0, color="0.6", lw=0.6)
+        ax.set_xlabel("relative velocity v [m/s]")
+        ax.set_ylabel("steady-state F / Fn = sigma0 z_ss [-]")
+        ax.set_title(
+            "Fig. 5.2: k0 = 100, theta = 1, mu_c = 0.8, mu_s = 1.5, v_s = 5, alpha = 2", fontsize=8
+        )
+        ax.set_ylim(-1.6, 1.6)
+        ax.grid(True, alpha=0.3)
+        settle(fig)
+        return _save(fig, out_dir, "fig5_2_lugre_steady_state")
 
 
 def invariant_grids(
@@ -169,32 +171,33 @@ def fig_invariant_set(out_dir: str | Path, mu_hat_s: float | None = None) -> tup
     ...     fig_invariant_set(d)[1].suffix
     '.svg'
     """
-    p = traction.vehicle_params()
-    mr = traction.relative_mass(p)
-    P, Z, f_bound, zeta = invariant_grids(p, mu_hat_s)
-    fig, axes = new_figure((9.5, 3.8), 1, 2)
-    for ax, data, title, bar in (
-        (
-            axes[0],
-            f_bound,
-            "thesis bound (5.7): f = z + p_r^2/(2 m_r^2 mu_hat_s)",
-            "f (5.7) [as printed]",
-        ),
-        (axes[1], zeta, "exact invariant (5.6): zeta = z + int_0^p_r g0", "zeta (5.6) [m]"),
-    ):
-        cs = ax.contourf(P, Z, data, levels=20, cmap="viridis")
-        ax.contour(P, Z, data, levels=[0.0], colors="w", linewidths=1.0)
-        cb = fig.colorbar(cs, ax=ax)
-        cb.set_label(bar, fontsize=8)
-        ax.set_xlabel("p_r [kg m/s]")
-        ax.set_ylabel("z [m]")
-        ax.set_title(title, fontsize=8)
-    fig.suptitle(
-        f"Fig. 5.3: invariant sets (m_r = {mr:.3f} kg, Fn = {p['Fn']:.1f} N); white: level 0",
-        fontsize=9,
-    )
-    settle(fig)
-    return _save(fig, out_dir, "fig5_3_invariant_set")
+    with gc_paused():
+        p = traction.vehicle_params()
+        mr = traction.relative_mass(p)
+        P, Z, f_bound, zeta = invariant_grids(p, mu_hat_s)
+        fig, axes = new_figure((9.5, 3.8), 1, 2)
+        for ax, data, title, bar in (
+            (
+                axes[0],
+                f_bound,
+                "thesis bound (5.7): f = z + p_r^2/(2 m_r^2 mu_hat_s)",
+                "f (5.7) [as printed]",
+            ),
+            (axes[1], zeta, "exact invariant (5.6): zeta = z + int_0^p_r g0", "zeta (5.6) [m]"),
+        ):
+            cs = ax.contourf(P, Z, data, levels=20, cmap="viridis")
+            ax.contour(P, Z, data, levels=[0.0], colors="w", linewidths=1.0)
+            cb = fig.colorbar(cs, ax=ax)
+            cb.set_label(bar, fontsize=8)
+            ax.set_xlabel("p_r [kg m/s]")
+            ax.set_ylabel("z [m]")
+            ax.set_title(title, fontsize=8)
+        fig.suptitle(
+            f"Fig. 5.3: invariant sets (m_r = {mr:.3f} kg, Fn = {p['Fn']:.1f} N); white: level 0",
+            fontsize=9,
+        )
+        settle(fig)
+        return _save(fig, out_dir, "fig5_3_invariant_set")
 
 
 def event_window(t: np.ndarray, signals: Sequence[np.ndarray], frac: float = 0.01) -> float:
@@ -237,45 +240,48 @@ def fig_bump(
     ...     fig_bump(a, b, d, "5.8")[0].name
     'fig5_8_appendix.png'
     """
-    from bondpbc.cases import suspension
+    with gc_paused():
+        from bondpbc.cases import suspension
 
-    ps = suspension.PARAMETER_SETS[passive.set_key]
-    pv = suspension.plant(passive.set_key).params
-    fig, axes = new_figure((8, 8.5), 4, 1, sharex=True)
-    r0, r1 = passive.result, controlled.result
-    om = math.pi * passive.speed / ps.d
-    vin = np.where(r0.t * passive.speed / ps.d <= 1.0, om * ps.h * np.cos(om * r0.t), 0.0)
-    vs0, vs1 = r0.state("p_s") / pv["M"], r1.state("p_s") / pv["M"]
-    ft0, ft1 = pv["kt"] * r0.state("q_t"), pv["kt"] * r1.state("q_t")
-    t_end = event_window(r0.t, [vs0, vs1, ft0, ft1])
-    w0 = r0.t <= t_end * (1 + 1e-9) + (r0.t[1] - r0.t[0] if len(r0.t) > 1 else 0.0)
-    w1 = r1.t <= t_end * (1 + 1e-9) + (r1.t[1] - r1.t[0] if len(r1.t) > 1 else 0.0)
-    t0, t1 = r0.t[w0], r1.t[w1]  # only the window is drawn (smaller, faster files)
-    axes[0].plot(t0, vin[w0], color="0.3", label="road input v_in")
-    axes[0].set_ylabel("v_in [m/s]")
-    axes[1].plot(t0, vs0[w0], color="C0", label=f"free (Vc = 0), peak {passive.peak_velocity:.4g}")
-    axes[1].plot(
-        t1, vs1[w1], color="C1", label=f"controlled (5.10), peak {controlled.peak_velocity:.4g}"
-    )
-    axes[1].set_ylabel("v_M = p_s/M [m/s]")
-    axes[2].plot(t1, r1.input("Vc")[w1], color="C1", label="controlled: V_c")
-    axes[2].set_ylabel("actuator V_c [m/s]")
-    axes[3].plot(t0, ft0[w0], color="C0", label="free")
-    axes[3].plot(t1, ft1[w1], color="C1", label="controlled")
-    axes[3].set_ylabel("tyre force kt q_t [N]")
-    axes[3].set_xlabel("time [s]")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right")
-        ax.set_xlim(0.0, t_end)
-    fig.suptitle(
-        f"Fig. {number}: v = {passive.speed:g} m/s, parameter set '{passive.set_key}' "
-        f"(h = {ps.h:g} m, d = {ps.d:g} m, Kp = {ps.Kp:g}, alpha = {ps.alpha:g}); "
-        f"t in [0, {t_end:g}] s of [0, {r0.t[-1]:g}] s",
-        fontsize=9,
-    )
-    settle(fig)
-    return _save(fig, out_dir, f"fig{number.replace('.', '_')}_{passive.set_key}")
+        ps = suspension.PARAMETER_SETS[passive.set_key]
+        pv = suspension.plant(passive.set_key).params
+        fig, axes = new_figure((8, 8.5), 4, 1, sharex=True)
+        r0, r1 = passive.result, controlled.result
+        om = math.pi * passive.speed / ps.d
+        vin = np.where(r0.t * passive.speed / ps.d <= 1.0, om * ps.h * np.cos(om * r0.t), 0.0)
+        vs0, vs1 = r0.state("p_s") / pv["M"], r1.state("p_s") / pv["M"]
+        ft0, ft1 = pv["kt"] * r0.state("q_t"), pv["kt"] * r1.state("q_t")
+        t_end = event_window(r0.t, [vs0, vs1, ft0, ft1])
+        w0 = r0.t <= t_end * (1 + 1e-9) + (r0.t[1] - r0.t[0] if len(r0.t) > 1 else 0.0)
+        w1 = r1.t <= t_end * (1 + 1e-9) + (r1.t[1] - r1.t[0] if len(r1.t) > 1 else 0.0)
+        t0, t1 = r0.t[w0], r1.t[w1]  # only the window is drawn (smaller, faster files)
+        axes[0].plot(t0, vin[w0], color="0.3", label="road input v_in")
+        axes[0].set_ylabel("v_in [m/s]")
+        axes[1].plot(
+            t0, vs0[w0], color="C0", label=f"free (Vc = 0), peak {passive.peak_velocity:.4g}"
+        )
+        axes[1].plot(
+            t1, vs1[w1], color="C1", label=f"controlled (5.10), peak {controlled.peak_velocity:.4g}"
+        )
+        axes[1].set_ylabel("v_M = p_s/M [m/s]")
+        axes[2].plot(t1, r1.input("Vc")[w1], color="C1", label="controlled: V_c")
+        axes[2].set_ylabel("actuator V_c [m/s]")
+        axes[3].plot(t0, ft0[w0], color="C0", label="free")
+        axes[3].plot(t1, ft1[w1], color="C1", label="controlled")
+        axes[3].set_ylabel("tyre force kt q_t [N]")
+        axes[3].set_xlabel("time [s]")
+        for ax in axes:
+            ax.grid(True, alpha=0.3)
+            ax.legend(fontsize=7, loc="upper right")
+            ax.set_xlim(0.0, t_end)
+        fig.suptitle(
+            f"Fig. {number}: v = {passive.speed:g} m/s, parameter set '{passive.set_key}' "
+            f"(h = {ps.h:g} m, d = {ps.d:g} m, Kp = {ps.Kp:g}, alpha = {ps.alpha:g}); "
+            f"t in [0, {t_end:g}] s of [0, {r0.t[-1]:g}] s",
+            fontsize=9,
+        )
+        settle(fig)
+        return _save(fig, out_dir, f"fig{number.replace('.', '_')}_{passive.set_key}")
 
 
 def fig_traction(runs: Mapping[str, TractionRun], out_dir: str | Path) -> tuple[Path, Path]:
@@ -287,57 +293,58 @@ def fig_traction(runs: Mapping[str, TractionRun], out_dir: str | Path) -> tuple[
     >>> fig_traction.__name__
     'fig_traction'
     """
-    fig, axes = new_figure((7.5, 7.5), 3, 1, sharex=True)
-    labels = {
-        "energy_shaping": "energy shaping",
-        "open_loop": "open-loop torque",
-        "pi": "PI",
-        "pi_feedforward": "PI + feedforward",
-        "thesis_bound": "thesis bound (5.7), v_r* = 1",
-    }
-    target = runs["energy_shaping"].target if "energy_shaping" in runs else 0.5
-    for key, run in runs.items():
-        t = run.result.t
-        axes[0].plot(t, run.v_r, label=labels.get(key, key))
-        axes[1].plot(t, run.torque, label=labels.get(key, key))
-        axes[2].plot(t, run.friction, label=labels.get(key, key))
-    axes[0].axhline(target, color="k", lw=0.6, ls=":")
-    axes[0].axhspan(0.98 * target, 1.02 * target, color="0.85")
-    axes[0].set_ylim(-0.1, 3.0 * max(target, 0.1))
-    spin = runs.get("open_loop")
-    if spin is not None and abs(spin.final) > 3.0 * target:
-        axes[0].text(
-            0.02,
-            0.9,
-            f"open loop leaves the plot: v_r(end) = {spin.final:.4g} m/s (wheel spin)",
-            transform=axes[0].transAxes,
-            fontsize=7,
-        )
-    others = [float(np.max(np.abs(r.torque))) for k, r in runs.items() if k != "thesis_bound"]
-    if others and "thesis_bound" in runs:
-        peak = float(np.max(np.abs(runs["thesis_bound"].torque)))
-        axes[1].set_ylim(-200.0, 1.15 * max(others))
-        if peak > 1.15 * max(others):
-            axes[1].text(
-                0.3,
+    with gc_paused():
+        fig, axes = new_figure((7.5, 7.5), 3, 1, sharex=True)
+        labels = {
+            "energy_shaping": "energy shaping",
+            "open_loop": "open-loop torque",
+            "pi": "PI",
+            "pi_feedforward": "PI + feedforward",
+            "thesis_bound": "thesis bound (5.7), v_r* = 1",
+        }
+        target = runs["energy_shaping"].target if "energy_shaping" in runs else 0.5
+        for key, run in runs.items():
+            t = run.result.t
+            axes[0].plot(t, run.v_r, label=labels.get(key, key))
+            axes[1].plot(t, run.torque, label=labels.get(key, key))
+            axes[2].plot(t, run.friction, label=labels.get(key, key))
+        axes[0].axhline(target, color="k", lw=0.6, ls=":")
+        axes[0].axhspan(0.98 * target, 1.02 * target, color="0.85")
+        axes[0].set_ylim(-0.1, 3.0 * max(target, 0.1))
+        spin = runs.get("open_loop")
+        if spin is not None and abs(spin.final) > 3.0 * target:
+            axes[0].text(
+                0.02,
                 0.9,
-                f"thesis bound: initial torque {peak:.4g} N m (off scale)",
-                transform=axes[1].transAxes,
+                f"open loop leaves the plot: v_r(end) = {spin.final:.4g} m/s (wheel spin)",
+                transform=axes[0].transAxes,
                 fontsize=7,
             )
-    axes[0].set_ylabel("relative velocity v_r [m/s]")
-    axes[1].set_ylabel("torque tau [N m]")
-    axes[2].set_ylabel("friction k0 z [N]")
-    axes[2].set_xlabel("time [s]")
-    for ax in axes:
-        ax.grid(True, alpha=0.3)
-    handles, names = axes[0].get_legend_handles_labels()
-    fig.legend(handles, names, loc="lower center", ncol=len(names), fontsize=7)
-    fig.suptitle(
-        f"Traction from rest on the full LuGre wheel, target v_r* = {target:g} m/s", fontsize=9
-    )
-    settle(fig, rect=(0.0, 0.04, 1.0, 1.0))
-    return _save(fig, out_dir, "fig_traction")
+        others = [float(np.max(np.abs(r.torque))) for k, r in runs.items() if k != "thesis_bound"]
+        if others and "thesis_bound" in runs:
+            peak = float(np.max(np.abs(runs["thesis_bound"].torque)))
+            axes[1].set_ylim(-200.0, 1.15 * max(others))
+            if peak > 1.15 * max(others):
+                axes[1].text(
+                    0.3,
+                    0.9,
+                    f"thesis bound: initial torque {peak:.4g} N m (off scale)",
+                    transform=axes[1].transAxes,
+                    fontsize=7,
+                )
+        axes[0].set_ylabel("relative velocity v_r [m/s]")
+        axes[1].set_ylabel("torque tau [N m]")
+        axes[2].set_ylabel("friction k0 z [N]")
+        axes[2].set_xlabel("time [s]")
+        for ax in axes:
+            ax.grid(True, alpha=0.3)
+        handles, names = axes[0].get_legend_handles_labels()
+        fig.legend(handles, names, loc="lower center", ncol=len(names), fontsize=7)
+        fig.suptitle(
+            f"Traction from rest on the full LuGre wheel, target v_r* = {target:g} m/s", fontsize=9
+        )
+        settle(fig, rect=(0.0, 0.04, 1.0, 1.0))
+        return _save(fig, out_dir, "fig_traction")
 
 
 def all_paths(paths: Sequence[tuple[Path, Path]]) -> list[str]:
