@@ -61,6 +61,13 @@ _EXAMPLES = "kg, N/m, N*s/m, kg*m^2, rad/s, V, A, ohm, Pa, m^3/s"
 def registry() -> Any:
     """The one pint ``UnitRegistry`` (created on first use).
 
+    pint reads its definition file through its own disk cache (``cache_folder=":auto:"``,
+    the user cache folder, e.g. ``~/.cache/pint``; keyed by the file's content): the
+    parsed definitions, not any unit of ours, so the registry is the same one; building
+    it takes 0.02 instead of 0.2-0.25 CPU s once the cache exists (measured).  Where that
+    folder cannot be written or read (read-only home, a file half-written by another
+    process) the definitions are parsed here, as without the cache.
+
     Examples
     --------
     >>> str(registry().parse_units("N*m"))
@@ -68,7 +75,10 @@ def registry() -> Any:
     """
     import pint
 
-    return pint.UnitRegistry()
+    try:
+        return pint.UnitRegistry(cache_folder=":auto:")
+    except Exception:  # flexcache: OSError, a truncated pickle (EOFError, UnpicklingError)
+        return pint.UnitRegistry()
 
 
 def split_quantity(text: str) -> tuple[float, str] | None:

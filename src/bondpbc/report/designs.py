@@ -219,12 +219,19 @@ def submit_designs(
     lmi = [i for i, s in enumerate(specs) if isinstance(getattr(s, "method", None), LMISynthesis)]
     early = len(lmi) >= 2 and lmi[0] < pool.workers
     if early:
-        importlib.import_module("cvxpy")
+        _import_cvxpy()
     for label, source in items:
         pool.submit(Task(f"design:{label}", design_task, (source,), timeout=timeout))
     if len(lmi) >= 2 and not early:
-        importlib.import_module("cvxpy")
+        _import_cvxpy()
     return [label for label, _ in items]
+
+
+def _import_cvxpy() -> None:
+    """cvxpy and the C++ back end its first ``Problem.solve`` loads (else once per LMI
+    worker)."""
+    importlib.import_module("cvxpy")
+    importlib.import_module("cvxpy.cvxcore.python.cppbackend")
 
 
 def _spec_or_none(source: Any) -> Any:
@@ -240,8 +247,9 @@ def preload(sources: Sequence[Any]) -> list[Any]:
     specs back (None for a source that does not load: its worker reports why).
 
     The workers are forked from this process when they start, so what it holds then is
-    theirs at no cost: the unit registry (pint; every model with units parses them, 0.55
-    CPU s per process, measured), the modules the engine imports on first use and each
+    theirs at no cost: the unit registry (pint; every model with units parses them, 0.2-0.4
+    CPU s per process, measured; :func:`bondpbc.expr.quantity.registry`), the modules the
+    engine and sympy's code printer import on first use and each
     plant named by ``sources`` (spec names or ``DesignSpec`` s; ``to_ph`` once per
     model, not once per spec: :func:`bondpbc.designs.engine.plant_of`).  Nothing of a
     design is computed here.
@@ -254,6 +262,8 @@ def preload(sources: Sequence[Any]) -> list[Any]:
     >>> registry.cache_info().currsize
     1
     """
+    import sympy.codegen.ast  # noqa: F401  (sympy's code printer imports it on first use)
+
     import bondpbc.designs.authority
     import bondpbc.designs.jet
     import bondpbc.designs.local
