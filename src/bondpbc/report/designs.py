@@ -15,6 +15,7 @@ True
 from __future__ import annotations
 
 import importlib
+import json
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -24,7 +25,8 @@ from bondpbc.bondgraph.library import list_models
 from bondpbc.designs import design, load_spec
 from bondpbc.designs.methods import LMISynthesis
 from bondpbc.errors import BondPBCError
-from bondpbc.report.tasks import Task, TaskPool
+from bondpbc.report.design_groups import design_group_task, group_specs, max_group_size
+from bondpbc.report.tasks import Task, TaskOutcome, TaskPool
 
 __all__ = [
     "ENGINE_SPECS",
@@ -200,9 +202,13 @@ def _items(names: Sequence[str | tuple[str, Any]] | None) -> list[tuple[str, Any
 def submit_designs(
     pool: TaskPool, names: Sequence[str | tuple[str, Any]] | None = None, timeout: float = 60.0
 ) -> list[str]:
-    """Queue the engine on each spec in ``pool`` (task ``design:<label>``); the labels back.
+    """Queue the engine on each spec in ``pool``; the labels back.
 
-    Collect with :func:`collect_designs`.
+    Specs on one plant structure run in one task, one after the other, each under its
+    own ``timeout`` (task ``design:["<label>", ...]``, :mod:`bondpbc.report.design_groups`:
+    the later ones reuse what sympy cached for the first), at most ``ceil(n / workers)``
+    per task; a spec alone is task ``design:<label>``.  Collect with
+    :func:`collect_designs`.
 
     Examples
     --------
@@ -213,18 +219,38 @@ def submit_designs(
     """
     items = _items(names)
     specs = preload([source for _, source in items])
-    # cvxpy (0.5 CPU s an import) once here for two or more LMI specs: before queueing
-    # when one of them starts at once, else while the first specs run (the later ones
-    # start from this process when it next calls the pool: after the import)
-    lmi = [i for i, s in enumerate(specs) if isinstance(getattr(s, "method", None), LMISynthesis)]
+    labels = [label for label, _ in items]
+    groups = group_specs(labels, specs, max_group_size(len(items), pool.workers))
+    # cvxpy (0.5 CPU s an import) once here when two or more tasks solve LMIs: before
+    # queueing when one of them starts at once, else while the first tasks run (the later
+    # ones start from this process when it next calls the pool: after the import); one
+    # task with every LMI spec imports it itself, once
+    lmi = [
+        k
+        for k, group in enumerate(groups)
+        if any(isinstance(getattr(specs[i], "method", None), LMISynthesis) for i in group)
+    ]
     early = len(lmi) >= 2 and lmi[0] < pool.workers
     if early:
         _import_cvxpy()
-    for label, source in items:
-        pool.submit(Task(f"design:{label}", design_task, (source,), timeout=timeout))
+    for group in groups:
+        if len(group) == 1:
+            label, source = items[group[0]]
+            pool.submit(Task(f"design:{label}", design_task, (source,), timeout=timeout))
+            continue
+        # one worker, one spec after the other, each under its own limit (SIGALRM); the
+        # pool's own limit (all of theirs and a second) only stops a worker stuck in C code
+        pool.submit(
+            Task(
+                _group_name([labels[i] for i in group]),
+                design_group_task,
+                ([items[i][1] for i in group], timeout, design_task),
+                timeout=timeout * len(group) + 1.0,
+            )
+        )
     if len(lmi) >= 2 and not early:
         _import_cvxpy()
-    return [label for label, _ in items]
+    return labels
 
 
 def _import_cvxpy() -> None:
@@ -232,6 +258,21 @@ def _import_cvxpy() -> None:
     worker)."""
     importlib.import_module("cvxpy")
     importlib.import_module("cvxpy.cvxcore.python.cppbackend")
+
+
+def _group_name(labels: Sequence[str]) -> str:
+    """The task name of a group of specs: ``design:`` and the labels as a JSON list."""
+    return "design:" + json.dumps(list(labels))
+
+
+def _task_of(pool: TaskPool, label: str) -> tuple[str, int | None]:
+    """The task that runs ``label``: its own (index None) or a group's, and its index."""
+    for name in pool.names:
+        if name.startswith("design:["):
+            members = json.loads(name[len("design:") :])
+            if label in members:
+                return name, members.index(label)
+    return f"design:{label}", None
 
 
 def _spec_or_none(source: Any) -> Any:
@@ -293,7 +334,17 @@ def collect_designs(pool: TaskPool, labels: Sequence[str]) -> list[DesignOutcome
     """
     out = []
     for label in labels:
-        got = pool.result(f"design:{label}")
+        name, index = _task_of(pool, label)
+        got = pool.result(name)
+        if index is not None and got.ok:  # one spec of a group: its own outcome
+            one = got.value[index]
+            got = TaskOutcome(
+                got.name,
+                "ok" if one["status"] == "ok" else one["status"],
+                one if one["status"] == "ok" else None,
+                one.get("message", ""),
+                float(one["seconds"]),
+            )
         if got.status == "timeout":
             out.append(
                 DesignOutcome(
