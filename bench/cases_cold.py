@@ -16,8 +16,9 @@ sending the seed to receiving the result: import + first simulate.
   which compiles the solver too.  Reported, no target.
 
 * ``reproduce_cold``: ``python -m bondpbc reproduce`` in a fresh process with every
-  cache empty (``NUMBA_CACHE_DIR`` and ``MPLCONFIGDIR`` new folders; bondpbc keeps no
-  cache of its own), into a new folder.  Target <= 30 s.
+  cache empty (``NUMBA_CACHE_DIR``, ``MPLCONFIGDIR`` and ``XDG_CACHE_HOME`` -- pint's
+  parsed unit definitions -- new folders; bondpbc keeps no cache of its own), into a new
+  folder.  Target <= 30 s.
 * ``reproduce_warm``: the same command again with those caches filled by the cold
   run.  Target <= 8 s.  Both time the whole process, interpreter start included.
 * ``reproduce_warm_no_search``: ``reproduce --no-search`` warm (the report without the
@@ -162,6 +163,8 @@ class _Reproduce:
             self.caches = {
                 "NUMBA_CACHE_DIR": tempfile.mkdtemp(prefix="bondpbc-numba-"),
                 "MPLCONFIGDIR": tempfile.mkdtemp(prefix="bondpbc-mpl-"),
+                # pint's cache of its parsed unit definitions (expr.quantity.registry)
+                "XDG_CACHE_HOME": tempfile.mkdtemp(prefix="bondpbc-xdg-"),
             }
         env = dict(os.environ, OPENBLAS_NUM_THREADS="1", **self.caches)
         if self.before:
