@@ -221,16 +221,17 @@ def submit_designs(
     specs = preload([source for _, source in items])
     labels = [label for label, _ in items]
     groups = group_specs(labels, specs, max_group_size(len(items), pool.workers))
-    # cvxpy (0.5 CPU s an import) once here when two or more tasks solve LMIs: before
-    # queueing when one of them starts at once, else while the first tasks run (the later
-    # ones start from this process when it next calls the pool: after the import); one
-    # task with every LMI spec imports it itself, once
+    # cvxpy (0.5 CPU s an import, three quarters of it scipy.stats, which scipy.signal
+    # imports too: a report's parent needs it anyway) imported here once when a task solves
+    # LMIs, so that the workers forked after share it: before queueing when such a task
+    # starts at once, else while the first tasks run (the later ones start from this
+    # process when it next calls the pool: after the import)
     lmi = [
         k
         for k, group in enumerate(groups)
         if any(isinstance(getattr(specs[i], "method", None), LMISynthesis) for i in group)
     ]
-    early = len(lmi) >= 2 and lmi[0] < pool.workers
+    early = bool(lmi) and lmi[0] < pool.workers
     if early:
         _import_cvxpy()
     for group in groups:
@@ -248,7 +249,7 @@ def submit_designs(
                 timeout=timeout * len(group) + 1.0,
             )
         )
-    if len(lmi) >= 2 and not early:
+    if lmi and not early:
         _import_cvxpy()
     return labels
 
