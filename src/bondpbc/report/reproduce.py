@@ -195,6 +195,18 @@ def _start_search(
     return names
 
 
+def _numba_registries() -> None:
+    """numba's typing and lowering registries, built here once: what the first compiled
+    call of a process builds otherwise (0.2 CPU s, measured), and this process makes
+    compiled calls anyway (the bump runs).  Built before the workers fork, each shares
+    them (measured before: the ISO 8608 worker forked before this process's first
+    compiled call built its own, as does each compile task of a first run)."""
+    from numba.core.registry import cpu_target
+
+    cpu_target.typing_context.refresh()
+    cpu_target.target_context.refresh()
+
+
 def _loops() -> tuple[dict[str, dict[str, ClosedLoop]], dict[str, str]]:
     loops = {s: suspension.baselines(s) for s in SETS}
     rules: dict[str, str] = {}
@@ -261,6 +273,7 @@ def _compute_all(
         clock = Clock(between=pool.poll)  # each section's edges start work on free workers
         bar.step("design engine, roads and search (workers)")
         with clock.section("queueing the workers"):
+            _numba_registries()  # before any worker forks: each shares them
             # a first run: each group of compiled code compiled once, first, by one task
             groups = ["solver", "linear"] + (["search"] if search else [])
             compiling = submit_compilations(pool, groups)
