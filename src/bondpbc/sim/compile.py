@@ -361,7 +361,8 @@ class Model:
         sub.update({u: _U[i] for i, u in enumerate(self._us)})
         sub.update({p: _P[i] for i, p in enumerate(self._ps)})
         tsub = {self._us[i]: e for i, e in time_inputs.items()}
-        f = sp.Matrix([as_sympy(e).subs(tsub) for e in self.f_plant])
+        f = sp.Matrix([as_sympy(e).subs(tsub) for e in self.f_plant]) if tsub else None
+        f = sp.Matrix(self.f_plant) if f is None else f
         lawm = sp.Matrix(self.law_exprs) if self.law_exprs else sp.zeros(0, 1)
         mats = [
             generalised(mat)
@@ -369,29 +370,100 @@ class Model:
                 f.jacobian(self._xs),
                 f.jacobian(self._us) if m else sp.zeros(n, 0),
                 f.diff(tsym),
-                lawm.jacobian(self._xs) if self.law_exprs else sp.zeros(0, n),
+                self._lx,  # the law's Jacobian (Model's own, the same computation)
             )
         ]
         if any(changed for _, changed in mats):
             self.nonsmooth = True
         fx, fu, ft, lx = (mat for mat, _ in mats)
+        memo: dict[sp.Basic, sp.Basic] = {}  # subtrees shared between the groups: once
 
         def flat(mat: sp.MatrixBase) -> list[sp.Expr]:
-            return [as_sympy(e).xreplace(sub) for e in mat]
+            return [_replaced(as_sympy(e), sub, memo) for e in mat]
 
         args = [tsym, _X, _U, _P]
         nc = len(self.controls)
+        # the saturated control Min(Max(law, lo), hi) built on the indexed law, so that
+        # substituting it rebuilds (and re-evaluates) neither Min nor Max
         clip = {
-            sym(cn): sp.Min(sp.Max(e, _U[m + k]), _U[m + nc + k])
+            sym(cn): _clipped(_replaced(as_sympy(e), sub, memo), _U[m + k], _U[m + nc + k])
             for k, (cn, e) in enumerate(zip(self.controls, self.law_exprs, strict=True))
         }
-        fcl = [as_sympy(e).subs(tsub).subs(clip) for e in self.f_plant]
+        rule = {**sub, **clip}
+        fcl = [
+            _replaced(as_sympy(e).subs(tsub) if tsub else as_sympy(e), rule, {})
+            for e in self.f_plant
+        ]
         return args, [
             flat(f) + flat(ft),
             flat(fx) + flat(fu),
             flat(lawm) + flat(lx),
-            [as_sympy(e).xreplace(sub) for e in fcl],
+            fcl,
         ]
+
+
+def _replaced(
+    expr: sp.Basic, rule: Mapping[sp.Basic, sp.Basic], memo: dict[sp.Basic, sp.Basic]
+) -> Any:
+    """``expr.xreplace(rule)`` with every rebuilt subtree kept in ``memo``: a subtree met
+    again (in this expression or another one sharing ``memo`` and ``rule``) is not rebuilt.
+
+    The same algorithm as sympy's ``Basic._xreplace`` (a node in ``rule`` is replaced, not
+    entered; a node whose arguments changed is rebuilt by ``node.func(*args)``), so the
+    result equals ``expr.xreplace(rule)``.
+
+    Examples
+    --------
+    >>> from bondpbc.symbols import sym
+    >>> x, y = sym("x"), sym("y")
+    >>> e = sp.exp(x) * (1 + sp.exp(x))
+    >>> _replaced(e, {x: y}, {}) == e.xreplace({x: y})
+    True
+    """
+    if expr in rule:
+        return rule[expr]
+    got = memo.get(expr)
+    if got is not None:
+        return got
+    if not expr.args:
+        return expr
+    new = [_replaced(a, rule, memo) if isinstance(a, sp.Basic) else a for a in expr.args]
+    out = expr.func(*new) if any(a is not b for a, b in zip(new, expr.args, strict=True)) else expr
+    memo[expr] = out
+    return out
+
+
+#: what sympy's Min/Max evaluation treats specially (refused in a law before)
+_NON_FINITE = (sp.oo, -sp.oo, sp.zoo, sp.nan)
+
+
+def _clipped(law: sp.Expr, lo: sp.Expr, hi: sp.Expr) -> sp.Expr:
+    """``Min(Max(law, lo), hi)`` for bounds ``lo``, ``hi`` that are symbols the law does not
+    contain, without sympy's evaluation where it provably changes nothing.
+
+    sympy's ``Max(law, lo)`` evaluation flattens a ``law`` that is itself a ``Max``,
+    simplifies ``Min``/``Max`` arguments that share terms, and drops an argument it can
+    order against another; with ``lo`` and ``hi`` free symbols outside the law (no sign,
+    nothing shared) and a law that is no ``Min``/``Max`` at its top, none of it applies,
+    and the unevaluated form (the same sorted arguments) is what evaluation returns.
+    Otherwise it is evaluated (sympy refusing, as before, what it cannot order).
+
+    Examples
+    --------
+    >>> from bondpbc.symbols import sym
+    >>> x = sym("x")
+    >>> lo, hi = sp.IndexedBase("U")[1], sp.IndexedBase("U")[2]
+    >>> _clipped(2 * x, lo, hi) == sp.Min(sp.Max(2 * x, lo), hi)
+    True
+    >>> _clipped(sp.Max(x, 1), lo, hi) == sp.Min(sp.Max(x, 1, lo), hi)
+    True
+    """
+    odd = isinstance(law, (sp.Min, sp.Max)) or law.has(lo, hi, *_NON_FINITE)
+    # sympy refuses (ValueError) what it cannot order: left to it, as before
+    odd = odd or law.is_extended_real is False or (law.is_number and not law.is_comparable)
+    if odd:
+        return sp.Min(sp.Max(law, lo), hi)
+    return sp.Min(sp.Max(law, lo, evaluate=False), hi, evaluate=False)
 
 
 def generalised(mat: sp.MatrixBase) -> tuple[sp.Matrix, bool]:
