@@ -162,3 +162,33 @@ def test_simulation_of_a_saturated_law_against_scipy() -> None:
     ref = solve_ivp(lambda t, x: 1 - x**3, (0, 2), [0.0], t_eval=te, rtol=1e-12, atol=1e-14)
     assert np.max(np.abs(res.state("p") - ref.y[0])) < 1e-7
     assert np.allclose(res.input("F"), 1.0)
+
+
+def _reference_affine(mdl: Any) -> tuple[bool, sp.Matrix, sp.Matrix]:
+    f = sp.Matrix(mdl.f_cl)
+    jx = f.jacobian(mdl._xs)
+    je = f.jacobian(mdl._ext) if mdl._ext else sp.zeros(mdl.n, 0)
+    var = set(mdl._xs) | set(mdl._ext)
+    return all(not (e.free_symbols & var) for e in [*jx, *je, *mdl._lx]), jx, je
+
+
+def test_affinity_and_linear_matrices_as_the_full_jacobians(
+    traction_loops: list[ClosedLoop],
+) -> None:
+    from bondpbc.cases import suspension
+
+    loops = [suspension.thesis_loop("appendix"), suspension.passive_loop("table51")]
+    for loop in [*loops, *traction_loops, traction.wheel_plant()]:
+        mdl = model_of(loop)
+        affine, jx, je = _reference_affine(mdl)
+        assert mdl.affine is affine
+        if not affine:
+            assert mdl._jxe is None  # the test stopped early: derived only when asked
+            continue
+        assert mdl._jxe == (jx, je)
+        p = mdl.param_vector()
+        A, B = mdl.linear_matrices(p)[:2]
+        assert np.array_equal(A, np.asarray(sp.lambdify(mdl._ps, jx, "numpy")(*p), dtype=float))
+        assert np.array_equal(B, np.asarray(sp.lambdify(mdl._ps, je, "numpy")(*p), dtype=float))
+    assert [model_of(lp).affine for lp in loops] == [True, True]
+    assert not any(model_of(lp).affine for lp in traction_loops)

@@ -135,14 +135,14 @@ class Model:
         f_cl = [as_sympy(e).subs(ctrl_subs) for e in f_plant]
         ext = [sym(u) for u in self.external]
         self._ext = ext
-        f_mat = sp.Matrix(f_cl)
-        jx = f_mat.jacobian(xs)
-        je = f_mat.jacobian(ext) if ext else sp.zeros(self.n, 0)
         lx = sp.Matrix(law_exprs).jacobian(xs) if law_exprs else sp.zeros(0, self.n)
-        var = set(xs) | set(ext)
-        self.affine = all(not (e.free_symbols & var) for e in [*jx, *je, *lx])
-        self._jx, self._je, self._lx = jx, je, lx
+        self._lx = lx
         self.f_cl = f_cl
+        #: the closed loop's Jacobians in the states and the external inputs: derived by
+        #: the affinity test, which stops at the first entry of the states or inputs (a
+        #: nonlinear loop needs them only for :meth:`linear_matrices`: derived then)
+        self._jxe = _affine_jacobians(f_cl, lx, xs, ext)
+        self.affine = self._jxe is not None
 
         grad = list(plant.grad_H())
         gm = plant.g
@@ -229,7 +229,11 @@ class Model:
             zero = {s: 0 for s in [*self._xs, *self._ext]}
             c = sp.Matrix(self.f_cl).subs(zero)
             k0 = sp.Matrix(self.law_exprs).subs(zero) if self.law_exprs else sp.zeros(0, 1)
-            mats = [self._jx, self._je, c, self._lx, k0]
+            if self._jxe is None:  # not affine: the Jacobians were not all derived
+                f_mat = sp.Matrix(self.f_cl)
+                je = f_mat.jacobian(self._ext) if self._ext else sp.zeros(self.n, 0)
+                self._jxe = (f_mat.jacobian(self._xs), je)
+            mats = [*self._jxe, c, self._lx, k0]
             shapes = [mm.shape for mm in mats]
             # one function for the five (printed once; the same loop again: a hit)
             fn = _entries_fn(self._ps, [e for mm in mats for e in mm])
@@ -464,6 +468,42 @@ def _clipped(law: sp.Expr, lo: sp.Expr, hi: sp.Expr) -> sp.Expr:
     if odd:
         return sp.Min(sp.Max(law, lo), hi)
     return sp.Min(sp.Max(law, lo, evaluate=False), hi, evaluate=False)
+
+
+def _affine_jacobians(
+    f: list[sp.Expr], lx: sp.MatrixBase, xs: list[sp.Symbol], ext: list[sp.Symbol]
+) -> tuple[sp.Matrix, sp.Matrix] | None:
+    """``(df/dx, df/de)`` when the field ``f`` is affine in the states ``xs`` and the
+    external inputs ``ext`` and the law's Jacobian ``lx`` is free of both; else ``None``,
+    as soon as one entry (the law's first, then row by row) depends on them.
+
+    Examples
+    --------
+    >>> from bondpbc.symbols import sym
+    >>> x, e, k = sym("x"), sym("e"), sym("k")
+    >>> _affine_jacobians([k * x + e], sp.zeros(0, 1), [x], [e])
+    (Matrix([[k]]), Matrix([[1]]))
+    >>> _affine_jacobians([x**2], sp.zeros(0, 1), [x], []) is None
+    True
+    """
+    var = set(xs) | set(ext)
+    if any(d.free_symbols & var for d in lx):
+        return None
+    rows_x: list[list[sp.Expr]] = []
+    rows_e: list[list[sp.Expr]] = []
+    for e in f:
+        for vs, rows in ((xs, rows_x), (ext, rows_e)):
+            row = []
+            for v in vs:
+                d = e.diff(v)
+                if d.free_symbols & var:
+                    return None
+                row.append(d)
+            rows.append(row)
+    n = len(f)
+    return sp.Matrix(n, len(xs), [d for r in rows_x for d in r]), sp.Matrix(
+        n, len(ext), [d for r in rows_e for d in r]
+    )
 
 
 def generalised(mat: sp.MatrixBase) -> tuple[sp.Matrix, bool]:
