@@ -125,6 +125,8 @@ def test_clipped_is_sympy_evaluation_in_the_plain_case() -> None:
             _clipped(bad, lo, hi)
         with pytest.raises(ValueError):
             sp.Max(bad, lo)
+        with pytest.raises(ValueError):  # asked of the law in real symbols
+            _clipped(bad.xreplace({x: _X[0]}), lo, hi, bad)
 
 
 def test_replaced_equals_xreplace_and_memo_reuses() -> None:

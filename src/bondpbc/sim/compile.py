@@ -390,7 +390,7 @@ class Model:
         # the saturated control Min(Max(law, lo), hi) built on the indexed law, so that
         # substituting it rebuilds (and re-evaluates) neither Min nor Max
         clip = {
-            sym(cn): _clipped(_replaced(as_sympy(e), sub, memo), _U[m + k], _U[m + nc + k])
+            sym(cn): _clipped(_replaced(as_sympy(e), sub, memo), _U[m + k], _U[m + nc + k], e)
             for k, (cn, e) in enumerate(zip(self.controls, self.law_exprs, strict=True))
         }
         rule = {**sub, **clip}
@@ -441,7 +441,7 @@ def _replaced(
 _NON_FINITE = (sp.oo, -sp.oo, sp.zoo, sp.nan)
 
 
-def _clipped(law: sp.Expr, lo: sp.Expr, hi: sp.Expr) -> sp.Expr:
+def _clipped(law: sp.Expr, lo: sp.Expr, hi: sp.Expr, real: sp.Expr | None = None) -> sp.Expr:
     """``Min(Max(law, lo), hi)`` for bounds ``lo``, ``hi`` that are symbols the law does not
     contain, without sympy's evaluation where it provably changes nothing.
 
@@ -450,7 +450,8 @@ def _clipped(law: sp.Expr, lo: sp.Expr, hi: sp.Expr) -> sp.Expr:
     order against another; with ``lo`` and ``hi`` free symbols outside the law (no sign,
     nothing shared) and a law that is no ``Min``/``Max`` at its top, none of it applies,
     and the unevaluated form (the same sorted arguments) is what evaluation returns.
-    Otherwise it is evaluated (sympy refusing, as before, what it cannot order).
+    Otherwise it is evaluated (sympy refusing, as before, what it cannot order: asked of
+    ``real``, the same law in real symbols when ``law`` is its indexed copy).
 
     Examples
     --------
@@ -463,8 +464,10 @@ def _clipped(law: sp.Expr, lo: sp.Expr, hi: sp.Expr) -> sp.Expr:
     True
     """
     odd = isinstance(law, (sp.Min, sp.Max)) or law.has(lo, hi, *_NON_FINITE)
-    # sympy refuses (ValueError) what it cannot order: left to it, as before
-    odd = odd or law.is_extended_real is False or (law.is_number and not law.is_comparable)
+    # sympy refuses (ValueError) what it cannot order: left to it, as before; asked of
+    # ``real`` (the law in its real symbols, as sympy was asked before the indexing)
+    r = law if real is None else real
+    odd = odd or r.is_extended_real is False or (law.is_number and not law.is_comparable)
     if odd:
         return sp.Min(sp.Max(law, lo), hi)
     return sp.Min(sp.Max(law, lo, evaluate=False), hi, evaluate=False)
