@@ -125,8 +125,14 @@ def test_clipped_is_sympy_evaluation_in_the_plain_case() -> None:
             _clipped(bad, lo, hi)
         with pytest.raises(ValueError):
             sp.Max(bad, lo)
-        with pytest.raises(ValueError):  # asked of the law in real symbols
-            _clipped(bad.xreplace({x: _X[0]}), lo, hi, bad)
+        with pytest.raises(ValueError):  # asked before the substitution, as before
+            _clipped(bad, lo, hi, {x: _X[0]})
+    # substituted: the plain case equals sympy's route (evaluated, then xreplace)
+    rule = {x: _X[0], y: _P[1]}
+    for law in (x * y - 1, sp.exp(-(sp.Abs(x / y) ** 2)) * x, sp.Max(x, y) + 1):
+        a = _clipped(law, lo, hi, rule, {})
+        b = sp.Min(sp.Max(law, lo), hi).xreplace(rule)
+        assert a == b and sp.srepr(a) == sp.srepr(b)
 
 
 def test_replaced_equals_xreplace_and_memo_reuses() -> None:

@@ -390,7 +390,7 @@ class Model:
         # the saturated control Min(Max(law, lo), hi) built on the indexed law, so that
         # substituting it rebuilds (and re-evaluates) neither Min nor Max
         clip = {
-            sym(cn): _clipped(_replaced(as_sympy(e), sub, memo), _U[m + k], _U[m + nc + k], e)
+            sym(cn): _clipped(as_sympy(e), _U[m + k], _U[m + nc + k], sub, memo)
             for k, (cn, e) in enumerate(zip(self.controls, self.law_exprs, strict=True))
         }
         rule = {**sub, **clip}
@@ -441,17 +441,24 @@ def _replaced(
 _NON_FINITE = (sp.oo, -sp.oo, sp.zoo, sp.nan)
 
 
-def _clipped(law: sp.Expr, lo: sp.Expr, hi: sp.Expr, real: sp.Expr | None = None) -> sp.Expr:
-    """``Min(Max(law, lo), hi)`` for bounds ``lo``, ``hi`` that are symbols the law does not
-    contain, without sympy's evaluation where it provably changes nothing.
+def _clipped(
+    law: sp.Expr,
+    lo: sp.Expr,
+    hi: sp.Expr,
+    rule: Mapping[sp.Basic, sp.Basic] | None = None,
+    memo: dict[sp.Basic, sp.Basic] | None = None,
+) -> sp.Expr:
+    """``Min(Max(law, lo), hi).xreplace(rule)`` for bounds ``lo``, ``hi`` that ``rule``
+    leaves alone and the law does not contain, without sympy's evaluation where it
+    provably changes nothing.
 
     sympy's ``Max(law, lo)`` evaluation flattens a ``law`` that is itself a ``Max``,
-    simplifies ``Min``/``Max`` arguments that share terms, and drops an argument it can
-    order against another; with ``lo`` and ``hi`` free symbols outside the law (no sign,
-    nothing shared) and a law that is no ``Min``/``Max`` at its top, none of it applies,
-    and the unevaluated form (the same sorted arguments) is what evaluation returns.
-    Otherwise it is evaluated (sympy refusing, as before, what it cannot order: asked of
-    ``real``, the same law in real symbols when ``law`` is its indexed copy).
+    simplifies ``Min``/``Max`` arguments that share terms, drops an argument it can order
+    against another and refuses (ValueError) what it cannot order; with ``lo`` and ``hi``
+    free symbols outside the law (no sign, nothing shared) and a real law that is no
+    ``Min``/``Max`` at its top, none of it applies, and the unevaluated form of the
+    substituted law (the same sorted arguments) is what evaluation returns.  Otherwise
+    sympy's own route is taken: evaluated, then substituted (rebuilt and evaluated again).
 
     Examples
     --------
@@ -463,14 +470,16 @@ def _clipped(law: sp.Expr, lo: sp.Expr, hi: sp.Expr, real: sp.Expr | None = None
     >>> _clipped(sp.Max(x, 1), lo, hi) == sp.Min(sp.Max(x, 1, lo), hi)
     True
     """
+    rule = rule or {}
+    memo = {} if memo is None else memo
     odd = isinstance(law, (sp.Min, sp.Max)) or law.has(lo, hi, *_NON_FINITE)
-    # sympy refuses (ValueError) what it cannot order: left to it, as before; asked of
-    # ``real`` (the law in its real symbols, as sympy was asked before the indexing)
-    r = law if real is None else real
-    odd = odd or r.is_extended_real is False or (law.is_number and not law.is_comparable)
+    odd = odd or law.is_extended_real is False or (law.is_number and not law.is_comparable)
     if odd:
-        return sp.Min(sp.Max(law, lo), hi)
-    return sp.Min(sp.Max(law, lo, evaluate=False), hi, evaluate=False)
+        return _replaced(sp.Min(sp.Max(law, lo), hi), rule, memo)  # type: ignore[no-any-return]
+    new = _replaced(law, rule, memo)
+    if isinstance(new, (sp.Min, sp.Max)) or new.has(lo, hi, *_NON_FINITE):
+        return _replaced(sp.Min(sp.Max(law, lo), hi), rule, memo)  # type: ignore[no-any-return]
+    return sp.Min(sp.Max(new, lo, evaluate=False), hi, evaluate=False)
 
 
 def _affine_jacobians(
