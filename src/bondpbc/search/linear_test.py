@@ -133,10 +133,12 @@ def _ranks(rows: Frac, rhs: list[int] | None) -> tuple[int, int]:
         m[rank], m[piv] = m[piv], m[rank]
         p = m[rank]
         inv = pow(p[c], -1, PRIME)
+        tail = p[c:]  # columns before c are zero in both rows (eliminated before)
         for i in range(rank + 1, len(m)):
             if m[i][c]:
                 f = m[i][c] * inv % PRIME
-                m[i] = [(x - f * y) % PRIME for x, y in zip(m[i], p, strict=True)]
+                mi = m[i]
+                mi[c:] = [(x - f * y) % PRIME for x, y in zip(mi[c:], tail, strict=True)]
         rank += 1
     if rhs is None:
         return rank, rank
@@ -158,7 +160,8 @@ def _decide(
     """The rank test at ``POINTS`` random points drawn over ``params`` (``evaluate``: the
     matrices' residues at a point, ``None`` at a pole); ``_UNDECIDED`` if every point
     tried for one of them was a pole."""
-    pairs = [(i, j) for i in range(n) for j in range(i, n)]
+    npairs = n * (n + 1) // 2
+    where = _unknown_columns(n)
     rng = random.Random(seed)
     raised: list[tuple[int, int]] = []
     rows: Frac = []
@@ -172,22 +175,20 @@ def _decide(
             return _UNDECIDED  # a pole at every point tried, or non-rational entries
         gp, Jn, Rn, Qn, hn, Jdn, Rdn = num
         Kn = _mul(gp, _sub(Jdn, Rdn))
-        Fn = _mul(gp, _sub(_sub(Jdn, Jn), _sub(Rdn, Rn)))
+        # g_perp ((Jd - J) - (Rd - R)) = K - g_perp (J - R), exactly (residues)
+        Fn = _sub(Kn, _plant_k(gp, Jn, Rn))
         Sn, cn = _mul(Fn, Qn), _mul(Fn, hn)
         rows, rhs = [], []
-        zero = 0
         for r in range(len(Kn)):  # K S = F Q: unknowns S[i, j], i <= j
+            kr = Kn[r]
             for col in range(n):
-                row = [zero] * (len(pairs) + n)
-                for u, (i, j) in enumerate(pairs):
-                    if j == col:
-                        row[u] = (row[u] + Kn[r][i]) % PRIME
-                    if i == col and i != j:
-                        row[u] = (row[u] + Kn[r][j]) % PRIME
+                row = [0] * (npairs + n)
+                for u, i in where[col]:
+                    row[u] = kr[i]
                 rows.append(row)
                 rhs.append(Sn[r][col])
         for r in range(len(Kn)):  # K c = F h0
-            rows.append([zero] * len(pairs) + list(Kn[r]))
+            rows.append([0] * npairs + list(Kn[r]))
             rhs.append(cn[r][0])
         rank, aug = _ranks(rows, rhs)
         if aug == rank:
@@ -201,6 +202,43 @@ def _decide(
         f"of Ha have rank {rank}, {aug} with the forcing, exactly at {POINTS} random "
         "parameter points); choose other edits"
     )
+
+
+def _unknown_columns(n: int) -> list[list[tuple[int, int]]]:
+    """Per column ``col`` of ``K S``: ``(u, i)``, the unknown ``S[a, b]`` (``a <= b``,
+    number ``u``) that row ``r`` multiplies by ``K[r, i]`` (each unknown once at most:
+    ``(K S)[r, col] = sum_i K[r, i] S[i, col]`` with ``S`` symmetric)."""
+    got = _COLUMNS.get(n)
+    if got is None:
+        pairs = [(i, j) for i in range(n) for j in range(i, n)]
+        got = [
+            [(u, i) for u, (i, j) in enumerate(pairs) if j == col]
+            + [(u, j) for u, (i, j) in enumerate(pairs) if i == col and i != j]
+            for col in range(n)
+        ]
+        _COLUMNS[n] = got
+    return got
+
+
+#: state count -> :func:`_unknown_columns`
+_COLUMNS: dict[int, list[list[tuple[int, int]]]] = {}
+
+
+def _plant_k(gp: Frac, J: Frac, R: Frac) -> Frac:
+    """``g_perp (J - R)`` modulo the prime, once per point's plant residues (the same
+    list objects for every edit set: :func:`_plant_at` caches them)."""
+    got = _PLANT_K.get(id(gp))
+    if got is not None and got[0] is gp and got[1] is J and got[2] is R:
+        return got[3]
+    k = _mul(gp, _sub(J, R))
+    if len(_PLANT_K) > 256:
+        _PLANT_K.clear()
+    _PLANT_K[id(gp)] = (gp, J, R, k)
+    return k
+
+
+#: id(g_perp residues) -> (g_perp, J, R, g_perp (J - R)) residues
+_PLANT_K: dict[int, tuple[Frac, Frac, Frac, Frac]] = {}
 
 
 def _plant_at(
