@@ -83,9 +83,26 @@ def structure_key(graph: Any, edits: Sequence[Any], extra: Hashable = ()) -> Has
     ...     load_model("mass_spring"), ())
     False
     """
+    return (*_graph_key(graph), tuple(edits), extra)
+
+
+def _graph_key(graph: Any) -> tuple[Hashable, Hashable, Hashable]:
+    """The graph's part of :func:`structure_key`, once per graph object (a frozen
+    ``BondGraph``: every edit set of a search asks for the same graph's)."""
+    got = _GRAPH_KEYS.get(id(graph))
+    if got is not None and got[0] is graph:
+        return got[1]
     els = tuple(replace(e, line=None) for e in graph.elements)
     bonds = tuple(replace(b, line=None) for b in graph.bonds)
-    return (els, bonds, tuple(sorted(graph.params)), tuple(edits), extra)
+    key = (els, bonds, tuple(sorted(graph.params)))
+    if len(_GRAPH_KEYS) > 64:
+        _GRAPH_KEYS.clear()
+    _GRAPH_KEYS[id(graph)] = (graph, key)
+    return key
+
+
+#: id(graph) -> (graph, its part of structure_key)
+_GRAPH_KEYS: dict[int, tuple[Any, tuple[Hashable, Hashable, Hashable]]] = {}
 
 
 @dataclass(frozen=True)
