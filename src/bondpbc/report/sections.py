@@ -188,11 +188,13 @@ def cross_check(bumps: dict[tuple[str, str, int], runs.BumpRun]) -> dict[str, An
     A, B, c = mdl.linear_matrices(mdl.param_vector())[:3]
     t_bump = ps.d / 2.0
 
+    start, duration, b0 = bump.start, bump.duration, B[:, 0]  # read once, not per call
+
     def f(t: float, x: np.ndarray) -> np.ndarray:
-        tt = t - bump.start
-        if tt < 0.0 or tt > bump.duration:  # off the bump vin = 0 (bump.value's own test):
+        tt = t - start
+        if tt < 0.0 or tt > duration:  # off the bump vin = 0 (bump.value's own test):
             return A @ x + c  # the same numbers without its numpy call (95 % of the calls)
-        return A @ x + B[:, 0] * float(bump.value(t)) + c
+        return A @ x + b0 * float(bump.value(t)) + c
 
     x0 = np.zeros(A.shape[0])
     first = solve_ivp(
