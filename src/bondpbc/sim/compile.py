@@ -135,14 +135,14 @@ class Model:
         f_cl = [as_sympy(e).subs(ctrl_subs) for e in f_plant]
         ext = [sym(u) for u in self.external]
         self._ext = ext
-        f_mat = sp.Matrix(f_cl)
-        jx = f_mat.jacobian(xs)
-        je = f_mat.jacobian(ext) if ext else sp.zeros(self.n, 0)
         lx = sp.Matrix(law_exprs).jacobian(xs) if law_exprs else sp.zeros(0, self.n)
-        var = set(xs) | set(ext)
-        self.affine = all(not (e.free_symbols & var) for e in [*jx, *je, *lx])
-        self._jx, self._je, self._lx = jx, je, lx
+        self._lx = lx
         self.f_cl = f_cl
+        #: the closed loop's Jacobians in the states and the external inputs: derived by
+        #: the affinity test, which stops at the first entry of the states or inputs (a
+        #: nonlinear loop needs them only for :meth:`linear_matrices`: derived then)
+        self._jxe = _affine_jacobians(f_cl, lx, xs, ext)
+        self.affine = self._jxe is not None
 
         grad = list(plant.grad_H())
         gm = plant.g
@@ -229,7 +229,11 @@ class Model:
             zero = {s: 0 for s in [*self._xs, *self._ext]}
             c = sp.Matrix(self.f_cl).subs(zero)
             k0 = sp.Matrix(self.law_exprs).subs(zero) if self.law_exprs else sp.zeros(0, 1)
-            mats = [self._jx, self._je, c, self._lx, k0]
+            if self._jxe is None:  # not affine: the Jacobians were not all derived
+                f_mat = sp.Matrix(self.f_cl)
+                je = f_mat.jacobian(self._ext) if self._ext else sp.zeros(self.n, 0)
+                self._jxe = (f_mat.jacobian(self._xs), je)
+            mats = [*self._jxe, c, self._lx, k0]
             shapes = [mm.shape for mm in mats]
             # one function for the five (printed once; the same loop again: a hit)
             fn = _entries_fn(self._ps, [e for mm in mats for e in mm])
@@ -361,7 +365,8 @@ class Model:
         sub.update({u: _U[i] for i, u in enumerate(self._us)})
         sub.update({p: _P[i] for i, p in enumerate(self._ps)})
         tsub = {self._us[i]: e for i, e in time_inputs.items()}
-        f = sp.Matrix([as_sympy(e).subs(tsub) for e in self.f_plant])
+        f = sp.Matrix([as_sympy(e).subs(tsub) for e in self.f_plant]) if tsub else None
+        f = sp.Matrix(self.f_plant) if f is None else f
         lawm = sp.Matrix(self.law_exprs) if self.law_exprs else sp.zeros(0, 1)
         mats = [
             generalised(mat)
@@ -369,29 +374,148 @@ class Model:
                 f.jacobian(self._xs),
                 f.jacobian(self._us) if m else sp.zeros(n, 0),
                 f.diff(tsym),
-                lawm.jacobian(self._xs) if self.law_exprs else sp.zeros(0, n),
+                self._lx,  # the law's Jacobian (Model's own, the same computation)
             )
         ]
         if any(changed for _, changed in mats):
             self.nonsmooth = True
         fx, fu, ft, lx = (mat for mat, _ in mats)
+        memo: dict[sp.Basic, sp.Basic] = {}  # subtrees shared between the groups: once
 
         def flat(mat: sp.MatrixBase) -> list[sp.Expr]:
-            return [as_sympy(e).xreplace(sub) for e in mat]
+            return [_replaced(as_sympy(e), sub, memo) for e in mat]
 
         args = [tsym, _X, _U, _P]
         nc = len(self.controls)
+        # the saturated control Min(Max(law, lo), hi) built on the indexed law, so that
+        # substituting it rebuilds (and re-evaluates) neither Min nor Max
         clip = {
-            sym(cn): sp.Min(sp.Max(e, _U[m + k]), _U[m + nc + k])
+            sym(cn): _clipped(as_sympy(e), _U[m + k], _U[m + nc + k], sub, memo)
             for k, (cn, e) in enumerate(zip(self.controls, self.law_exprs, strict=True))
         }
-        fcl = [as_sympy(e).subs(tsub).subs(clip) for e in self.f_plant]
+        rule = {**sub, **clip}
+        fcl = [
+            _replaced(as_sympy(e).subs(tsub) if tsub else as_sympy(e), rule, {})
+            for e in self.f_plant
+        ]
         return args, [
             flat(f) + flat(ft),
             flat(fx) + flat(fu),
             flat(lawm) + flat(lx),
-            [as_sympy(e).xreplace(sub) for e in fcl],
+            fcl,
         ]
+
+
+def _replaced(
+    expr: sp.Basic, rule: Mapping[sp.Basic, sp.Basic], memo: dict[sp.Basic, sp.Basic]
+) -> Any:
+    """``expr.xreplace(rule)`` with every rebuilt subtree kept in ``memo``: a subtree met
+    again (in this expression or another one sharing ``memo`` and ``rule``) is not rebuilt.
+
+    The same algorithm as sympy's ``Basic._xreplace`` (a node in ``rule`` is replaced, not
+    entered; a node whose arguments changed is rebuilt by ``node.func(*args)``), so the
+    result equals ``expr.xreplace(rule)``.
+
+    Examples
+    --------
+    >>> from bondpbc.symbols import sym
+    >>> x, y = sym("x"), sym("y")
+    >>> e = sp.exp(x) * (1 + sp.exp(x))
+    >>> _replaced(e, {x: y}, {}) == e.xreplace({x: y})
+    True
+    """
+    if expr in rule:
+        return rule[expr]
+    got = memo.get(expr)
+    if got is not None:
+        return got
+    if not expr.args:
+        return expr
+    new = [_replaced(a, rule, memo) if isinstance(a, sp.Basic) else a for a in expr.args]
+    out = expr.func(*new) if any(a is not b for a, b in zip(new, expr.args, strict=True)) else expr
+    memo[expr] = out
+    return out
+
+
+#: what sympy's Min/Max evaluation treats specially (refused in a law before)
+_NON_FINITE = (sp.oo, -sp.oo, sp.zoo, sp.nan)
+
+
+def _clipped(
+    law: sp.Expr,
+    lo: sp.Expr,
+    hi: sp.Expr,
+    rule: Mapping[sp.Basic, sp.Basic] | None = None,
+    memo: dict[sp.Basic, sp.Basic] | None = None,
+) -> sp.Expr:
+    """``Min(Max(law, lo), hi).xreplace(rule)`` for bounds ``lo``, ``hi`` that ``rule``
+    leaves alone and the law does not contain, without sympy's evaluation where it
+    provably changes nothing.
+
+    sympy's ``Max(law, lo)`` evaluation flattens a ``law`` that is itself a ``Max``,
+    simplifies ``Min``/``Max`` arguments that share terms, drops an argument it can order
+    against another and refuses (ValueError) what it cannot order; with ``lo`` and ``hi``
+    free symbols outside the law (no sign, nothing shared) and a real law that is no
+    ``Min``/``Max`` at its top, none of it applies, and the unevaluated form of the
+    substituted law (the same sorted arguments) is what evaluation returns.  Otherwise
+    sympy's own route is taken: evaluated, then substituted (rebuilt and evaluated again).
+
+    Examples
+    --------
+    >>> from bondpbc.symbols import sym
+    >>> x = sym("x")
+    >>> lo, hi = sp.IndexedBase("U")[1], sp.IndexedBase("U")[2]
+    >>> _clipped(2 * x, lo, hi) == sp.Min(sp.Max(2 * x, lo), hi)
+    True
+    >>> _clipped(sp.Max(x, 1), lo, hi) == sp.Min(sp.Max(x, 1, lo), hi)
+    True
+    """
+    rule = rule or {}
+    memo = {} if memo is None else memo
+    odd = isinstance(law, (sp.Min, sp.Max)) or law.has(lo, hi, *_NON_FINITE)
+    odd = odd or law.is_extended_real is False or (law.is_number and not law.is_comparable)
+    if odd:
+        return _replaced(sp.Min(sp.Max(law, lo), hi), rule, memo)  # type: ignore[no-any-return]
+    new = _replaced(law, rule, memo)
+    if isinstance(new, (sp.Min, sp.Max)) or new.has(lo, hi, *_NON_FINITE):
+        return _replaced(sp.Min(sp.Max(law, lo), hi), rule, memo)  # type: ignore[no-any-return]
+    return sp.Min(sp.Max(new, lo, evaluate=False), hi, evaluate=False)
+
+
+def _affine_jacobians(
+    f: list[sp.Expr], lx: sp.MatrixBase, xs: list[sp.Symbol], ext: list[sp.Symbol]
+) -> tuple[sp.Matrix, sp.Matrix] | None:
+    """``(df/dx, df/de)`` when the field ``f`` is affine in the states ``xs`` and the
+    external inputs ``ext`` and the law's Jacobian ``lx`` is free of both; else ``None``,
+    as soon as one entry (the law's first, then row by row) depends on them.
+
+    Examples
+    --------
+    >>> from bondpbc.symbols import sym
+    >>> x, e, k = sym("x"), sym("e"), sym("k")
+    >>> _affine_jacobians([k * x + e], sp.zeros(0, 1), [x], [e])
+    (Matrix([[k]]), Matrix([[1]]))
+    >>> _affine_jacobians([x**2], sp.zeros(0, 1), [x], []) is None
+    True
+    """
+    var = set(xs) | set(ext)
+    if any(d.free_symbols & var for d in lx):
+        return None
+    rows_x: list[list[sp.Expr]] = []
+    rows_e: list[list[sp.Expr]] = []
+    for e in f:
+        for vs, rows in ((xs, rows_x), (ext, rows_e)):
+            row = []
+            for v in vs:
+                d = e.diff(v)
+                if d.free_symbols & var:
+                    return None
+                row.append(d)
+            rows.append(row)
+    n = len(f)
+    return sp.Matrix(n, len(xs), [d for r in rows_x for d in r]), sp.Matrix(
+        n, len(ext), [d for r in rows_e for d in r]
+    )
 
 
 def generalised(mat: sp.MatrixBase) -> tuple[sp.Matrix, bool]:
