@@ -53,6 +53,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from bondpbc.designs._cvx import solve_sdp
 from bondpbc.designs.h2_direct import cost_and_gradient, h2_optimal, problem_scale
 from bondpbc.designs.h2_problem import H2Problem, Limit, Output, OutputText, h2_problem
 from bondpbc.designs.h2_result import H2Result, _as_problem, _equilibrium, _finish, _infeasible
@@ -186,7 +187,7 @@ def h2_synthesis(
     prob = cp.Problem(cp.Minimize(sum(ws)), cons)
     chosen = solver or ("CLARABEL" if "CLARABEL" in cp.installed_solvers() else "SCS")
     try:
-        prob.solve(solver=chosen)
+        solve_sdp(prob, chosen)
         status = str(prob.status)
     except cp.error.SolverError as exc:
         status = f"solver_error: {exc}"

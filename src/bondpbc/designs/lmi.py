@@ -57,6 +57,7 @@ from typing import Literal
 import numpy as np
 import sympy as sp
 
+from bondpbc.designs._cvx import solve_sdp
 from bondpbc.designs.certificate import Check
 from bondpbc.designs.linear_plant import annihilator, equilibrium, linear_data, numeric_matrix
 from bondpbc.ph.system import PHSystem
@@ -311,7 +312,7 @@ def synthesize(
     prob = cp.Problem(obj, cons)
     chosen = solver or ("CLARABEL" if "CLARABEL" in cp.installed_solvers() else "SCS")
     try:
-        prob.solve(solver=chosen)
+        solve_sdp(prob, chosen)
         status = str(prob.status)
     except cp.error.SolverError as exc:
         status = f"solver_error: {exc}"
