@@ -83,12 +83,36 @@ def cost_and_gradient(
     True
     """
     K = np.atleast_2d(np.asarray(K, dtype=float))
-    n = problem.n
+    loop = _gramian_at(problem, K)
+    if loop is None:
+        return math.inf, np.zeros_like(K)
+    return _cost_at(problem, K, loop, names, weights)
+
+
+def _gramian_at(problem: H2Problem, K: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(Acl, W)``: the closed loop and its Gramian (``None``: not stable)."""
     Acl = closed_loop(problem, K)
     if np.max(np.linalg.eigvals(Acl).real) >= 0:
-        return math.inf, np.zeros_like(K)
+        return None
     W = solve_lyapunov(Acl, -problem.Ea @ problem.Ea.T)  # scipy's bits, without its wrappers
-    W = (W + W.T) / 2
+    return Acl, (W + W.T) / 2
+
+
+def _cost_at(
+    problem: H2Problem,
+    K: np.ndarray,
+    loop: tuple[np.ndarray, np.ndarray],
+    names: Sequence[str],
+    weights: Sequence[float] | None = None,
+    gradient: bool = True,
+) -> tuple[float, np.ndarray]:
+    """:func:`cost_and_gradient` from the loop's :func:`_gramian_at` (the same bits).
+
+    ``gradient=False``: the cost alone (the adjoint equation is not solved; the
+    gradient returned is zeros).
+    """
+    n = problem.n
+    Acl, W = loop
     wts = [1.0] * len(names) if weights is None else list(weights)
     Qc = np.zeros_like(Acl)
     cross = np.zeros((K.shape[0], Acl.shape[0]))
@@ -98,8 +122,11 @@ def cost_and_gradient(
         row = crow.copy()
         row[:n] += d @ K
         total += wt * float(row @ W @ row)
-        Qc += wt * np.outer(row, row)
-        cross += wt * np.outer(d, row)
+        if gradient:
+            Qc += wt * np.outer(row, row)
+            cross += wt * np.outer(d, row)
+    if not gradient:
+        return total, np.zeros_like(K)
     L = solve_lyapunov(Acl.T, -Qc)
     grad = 2.0 * (problem.Ga.T @ L + cross) @ W[:, :n]
     return total, grad
@@ -226,19 +253,41 @@ def _slsqp(
     def unpack(theta: np.ndarray) -> np.ndarray:
         return theta.reshape(m, n) / s
 
+    # SLSQP asks for the cost, each limit and their gradients at the same point: the
+    # closed loop's Gramian is solved once per point, each cost and gradient once
+    # (cost_and_gradient's arithmetic, so the same bits)
+    point: dict[str, Any] = {}
+
+    def at(
+        theta: np.ndarray, names: Sequence[str], wts: Sequence[float], grad: bool
+    ) -> tuple[float, np.ndarray]:
+        key = theta.tobytes()
+        if point.get("key") != key:
+            K = unpack(theta)
+            point.clear()
+            point.update(key=key, K=K, loop=_gramian_at(problem, K), done={})
+        K, loop, done = point["K"], point["loop"], point["done"]
+        if loop is None:
+            return math.inf, np.zeros_like(K)
+        which = (tuple(names), tuple(wts))
+        if (which, True) in done or (which, grad) in done:
+            return done[(which, True) if (which, True) in done else (which, grad)]  # type: ignore[no-any-return]
+        done[(which, grad)] = _cost_at(problem, K, loop, names, wts, gradient=grad)
+        return done[(which, grad)]  # type: ignore[no-any-return]
+
     def fun(theta: np.ndarray) -> tuple[float, np.ndarray]:
-        J, g = cost_and_gradient(problem, unpack(theta), names, wts)
+        J, g = at(theta, names, wts, True)
         if not math.isfinite(J):
             return 1e6, np.zeros_like(theta)
         return J / J0, (g / s).ravel() / J0
 
     def con(lim: Limit) -> dict[str, Any]:
         def f(theta: np.ndarray) -> float:
-            v, _ = cost_and_gradient(problem, unpack(theta), [lim.output])
+            v, _ = at(theta, [lim.output], [1.0], False)
             return 1.0 - v / lim.gamma**2 if math.isfinite(v) else -1e6
 
         def jac(theta: np.ndarray) -> np.ndarray:
-            v, g = cost_and_gradient(problem, unpack(theta), [lim.output])
+            v, g = at(theta, [lim.output], [1.0], True)
             return -(g / s).ravel() / lim.gamma**2 if math.isfinite(v) else np.zeros_like(theta)
 
         return {"type": "ineq", "fun": f, "jac": jac}
