@@ -42,7 +42,11 @@ GROUPS: dict[str, tuple[tuple[str, str], ...]] = {
         ("sim/_peak.py", "_refine"),
         ("sim/linear.py", "bounded"),
     ),
-    "search": (("search/_qc_lanes.py", "lane_kernel"), ("search/_score.py", "penalised_raw")),
+    "search": (
+        ("search/_qc_lanes.py", "lane_kernel"),
+        ("search/_score.py", "penalised_raw"),
+        ("search/_single_kernel.py", "checks_hold"),
+    ),
 }
 #: group -> the groups whose compiled code it calls (their task runs first)
 NEEDS: dict[str, tuple[str, ...]] = {"search": ("linear",)}

@@ -173,6 +173,7 @@ def warm(problem: DesignProblem | str, kernels: bool = True) -> float:
     thesis_family(prob)
     if "h2_optimal" in kinds:  # its code paths (the start itself: in the search)
         output_norms(h2_comfort_problem(prob.parameter_set), K)
+        import cvxpy  # noqa: F401  (the start's LMI: ~0.2 CPU s an import, once, not per worker)
     return time.process_time() - t0
 
 

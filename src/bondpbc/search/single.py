@@ -3,11 +3,16 @@
 The optimisers (Nelder-Mead, ``minimize_scalar``) evaluate one gain row at a time, and
 for a 4-state plant the batched :func:`~bondpbc.search.families.certify` and
 :func:`~bondpbc.search.families.lyapunov_design` spend most of their time in numpy's
-handling of tiny stacked arrays.  :func:`certify_gain` makes the same LAPACK calls and
-the same elementwise arithmetic on the one ``n x n`` matrix (``solve_lyapunov``,
-``inv``, ``eigvalsh`` twice, ``eigvals``; the same products), so its verdict is the
-batched certificate's, check by check, and its eigenvalues are the same bits; it stops
-at the first failing check (the verdict is their conjunction).
+handling of tiny stacked arrays.  :func:`certify_gain` runs the Lyapunov design and
+every check but the last in one compiled call
+(:func:`bondpbc.search._single_kernel.checks_hold`, ~18 us against ~85 us for the
+numpy path on the quarter car; plants of up to ``MAX_STATES`` states) and the last, the
+closed-loop eigenvalues, with numpy's ``eigvals`` on the same matrix as the batched
+certificate, so its eigenvalues are the same bits; the verdict is the batched one's
+(the checks' arithmetic differs in rounding only: see that module).  Larger plants take
+:func:`_certify_gain_numpy`, the batched certificate's LAPACK calls and elementwise
+arithmetic on the one ``n x n`` matrix, check by check.  Either stops at the first
+failing check (the verdict is their conjunction).
 
 Examples
 --------
@@ -26,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from bondpbc.designs.lyapunov import solve_lyapunov
+from bondpbc.search._single_kernel import MAX_STATES, checks_hold
 from bondpbc.search.families import TOL, LinearPlant
 
 __all__ = ["certify_gain"]
@@ -48,6 +54,28 @@ def certify_gain(lp: LinearPlant, k: np.ndarray) -> tuple[bool, np.ndarray]:
     >>> certify_gain(lp, np.zeros(4))[0], certify_gain(lp, np.array([0, 0, -50.0, 0]))[0]
     (True, False)
     """
+    k = np.ascontiguousarray(k, dtype=float)  # one compiled signature
+    n = lp.A.shape[0]
+    if n > MAX_STATES:
+        return _certify_gain_numpy(lp, k)
+    if not np.isfinite(k).all():
+        return False, _NO  # a non-finite closed loop: no design ("Jd skew")
+    try:
+        code = checks_hold(lp.A, lp.Bu, k, lp.Q, lp.G_perp, TOL)
+    except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
+        return False, _NO  # no Lyapunov design: Jd, Rd, Pd all NaN, "Jd skew" fails
+    if code:
+        return False, _NO
+    Acl = lp.A + np.outer(lp.Bu, k)  # the eigenvalues: numpy's, the batched bits
+    eig = np.linalg.eigvals(Acl)
+    if not eig.real.max() < 0:
+        return False, _NO
+    return True, eig[None, :]
+
+
+def _certify_gain_numpy(lp: LinearPlant, k: np.ndarray) -> tuple[bool, np.ndarray]:
+    """:func:`certify_gain` in numpy (any plant size): the batched certificate's
+    LAPACK calls and arithmetic on the one matrix, check by check."""
     k = np.asarray(k, dtype=float)
     A = lp.A
     Acl = A + np.outer(lp.Bu, k)
