@@ -303,7 +303,9 @@ def edit_structures(
     Every admissible edit set up to ``max_edits``, each derived at most once per process
     (:func:`bondpbc.search.structures.derive_structures`); a second problem on the same
     bond graph (other values) finds them derived.  ``meanwhile``: work of this process
-    to do while forked workers derive (called once in every case).
+    to do while forked workers derive (called once in every case).  Each solved
+    structure's functions are lambdified here too (once per structure: a search forked
+    after :func:`bondpbc.report.design_search.prepare` finds them compiled).
 
     Examples
     --------
@@ -322,7 +324,11 @@ def edit_structures(
     for n in {str(getattr(e, "modulus", getattr(e, "resistance", ""))) for es in sets for e in es}:
         a, b = mod if n.startswith("a") else res
         nominal[n] = math.sqrt(a * b)
-    return graph, derive_structures(graph, sets, nominal, workers=workers, meanwhile=meanwhile)
+    structures = derive_structures(graph, sets, nominal, workers=workers, meanwhile=meanwhile)
+    for s in structures:  # lambdified here, once: forked searches inherit them
+        if s.solved:
+            s.family(graph.params)
+    return graph, structures
 
 
 def _gen_edits(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> None:
