@@ -68,3 +68,18 @@ def test_the_compiled_checks_fail_as_the_batched_ones_on_a_wrong_annihilator() -
         cert = certify(bad, *fam.matrices(k[None]))
         assert CHECK_NAMES[code] == str(cert.failed[0]) == expect
         assert certify_gain(bad, k)[0] == bool(cert.holds[0]) == (expect == "")
+
+
+@pytest.mark.parametrize("which", ["appendix", "table51"])
+def test_the_optimisers_h2_objective_is_output_norms_to_the_bit(which: str) -> None:
+    from bondpbc.cases.suspension_baselines import h2_comfort_problem
+    from bondpbc.designs.h2_problem import output_norms
+    from bondpbc.search.generators import _h2_objective
+
+    pr = h2_comfort_problem(which)
+    lp = linear_plant("quarter_car" if which == "appendix" else "quarter_car_table51")
+    Ks = _gains(5)[:1200]
+    stable = [K for K in Ks if certify_gain(lp, K)[0]]
+    assert len(stable) > 300
+    for K in stable:
+        assert _h2_objective(pr, K[None]) == output_norms(pr, K[None])["objective"]

@@ -216,6 +216,31 @@ def _h2_bounds_gain(which: str, vc_max: float, tyre: float, travel: float) -> np
     return K
 
 
+def _h2_objective(pr: Any, K: np.ndarray) -> float:
+    """``output_norms(pr, K)["objective"]`` from the objective's rows alone (the same
+    arithmetic in the same order: the same bits; the other outputs' norms unread).
+
+    Examples
+    --------
+    >>> from bondpbc.cases.suspension_baselines import h2_comfort_problem
+    >>> from bondpbc.designs.h2_problem import output_norms
+    >>> pr, K = h2_comfort_problem("appendix"), np.array([[0.0, 0.0, 1.0, 2.0]])
+    >>> _h2_objective(pr, K) == output_norms(pr, K)["objective"]
+    True
+    """
+    from bondpbc.designs.h2_norms import gramian
+
+    W = gramian(pr, K)
+    K = np.atleast_2d(np.asarray(K, dtype=float))
+    total = 0.0
+    for name, (crow, d) in pr.rows.items():
+        if name in pr.objective:
+            row = crow.copy()
+            row[: pr.n] += d @ K
+            total += max(float(row @ W @ row), 0.0)
+    return math.sqrt(total)
+
+
 def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> None:
     """The H2-optimal state feedback under the problem's own (time-domain) limits.
 
@@ -227,7 +252,6 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
     a candidate of its own) and from the best ``h2`` grid candidate within the limits.
     """
     from bondpbc.cases.suspension_baselines import h2_comfort_problem
-    from bondpbc.designs.h2_problem import output_norms
 
     which = r.problem.parameter_set
     pr = h2_comfort_problem(which)
@@ -236,7 +260,7 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
     r.run(_Batch(fam, K_c, "h2_optimal-H2-bounds"), "h2_optimal", "H2-optimal, limits as H2 bounds")
 
     def h2(Kc: np.ndarray) -> float:
-        return float(pr.level * output_norms(pr, Kc)["objective"])
+        return float(pr.level * _h2_objective(pr, Kc))
 
     starts = [("the H2-bounds gain", K_c[0])]
     grid = [c for c in r.rows if c.origin == "h2" and c.within_limits]
