@@ -6,13 +6,15 @@ the caller computes with numpy, so that they are the batched certificate's bits)
 ``n x n`` closed loop, in one compiled call: the numpy path spends most of its ~100 us
 in the handling of ~40 tiny arrays.  The Lyapunov equation ``Acl^T P + P Acl = -Q`` is
 solved as its ``n^2 x n^2`` Kronecker system (LU with partial pivoting), not by the
-Schur method, so ``P`` differs from scipy's in the last bits; the eigenvalue bounds are
+Schur method, so ``P`` is not scipy's bits (measured on 6000 quarter-car gains: up to 1e-7
+relative on ill-conditioned loops; the checks read ``P`` through ``Acl P^-1`` and its
+definiteness, and LU's small residual keeps their verdicts); the eigenvalue bounds are
 Cholesky factorisations (``min eig(S) >= -c`` as ``S + c I`` semidefinite); loops, not
 numba's LAPACK bindings (whose compilation took ~12 s).  The checks are the batched
 ones with the same tolerances, on terms that are orders of magnitude inside or outside
 them for every gain but one within rounding of a tolerance
-(``tests/test_search_lazy.py`` compares the verdict and the failing check with the
-batched certificate on thousands of gains, certified and not).
+(``tests/test_search_single_kernel.py`` compares the verdict and the failing check
+with the batched certificate on thousands of gains, certified and not).
 
 Examples
 --------
