@@ -10,7 +10,8 @@ Schur method, so ``P`` is not scipy's bits (measured on 6000 quarter-car gains: 
 relative on ill-conditioned loops; the checks read ``P`` through ``Acl P^-1`` and its
 definiteness, and LU's small residual keeps their verdicts); the eigenvalue bounds are
 Cholesky factorisations (``min eig(S) >= -c`` as ``S + c I`` semidefinite); loops, not
-numba's LAPACK bindings (whose compilation took ~12 s).  The checks are the batched
+numba's LAPACK bindings (whose compilation took ~12 s; this: ~2.2 CPU s, once per
+numba cache).  The checks are the batched
 ones with the same tolerances, on terms that are orders of magnitude inside or outside
 them for every gain but one within rounding of a tolerance
 (``tests/test_search_single_kernel.py`` compares the verdict and the failing check
@@ -61,6 +62,14 @@ def _absmax(x: np.ndarray) -> float:  # pragma: no cover - compiled
             return a
         m = max(m, a)
     return m
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _nanmax(m: float, a: float) -> float:  # pragma: no cover - compiled
+    """``max(m, a)``, NaN once either is (numpy's max)."""
+    if m != m or a != a:
+        return np.nan
+    return max(m, a)
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -168,30 +177,55 @@ def checks_hold(
             P[i, j] = (rhs[i * n + j, 0] + rhs[j * n + i, 0]) / 2
             if not np.isfinite(P[i, j]):
                 return 1
-    X = np.eye(n)
-    if not _lu_solve(P.copy(), X):
+    X = np.zeros((n, n))
+    LU = np.empty((n, n))
+    for i in range(n):
+        X[i, i] = 1.0
+        for j in range(n):
+            LU[i, j] = P[i, j]
+    if not _lu_solve(LU, X):
         return 1
     Fm = _matmul(Acl, X)
-    Jd = (Fm - Fm.T) / 2
-    Rd = -(Fm + Fm.T) / 2
+    # Jd = (Fm - Fm^T) / 2, Rd = -(Fm + Fm^T) / 2 and the checks' terms, elementwise
+    Jd = np.empty((n, n))
+    Rd = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            Jd[i, j] = (Fm[i, j] - Fm[j, i]) / 2
+            Rd[i, j] = -(Fm[i, j] + Fm[j, i]) / 2
     s_j = _absmax(Jd)
-    if not _absmax(Jd + Jd.T) / (1.0 + s_j) <= tol:
-        return 2
     s_r = _absmax(Rd)
-    if not _absmax(Rd - Rd.T) / (1.0 + s_r) <= tol:
+    skew = 0.0
+    asym = 0.0
+    sym_r = np.empty((n, n))
+    F = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            skew = _nanmax(skew, abs(Jd[i, j] + Jd[j, i]))
+            asym = _nanmax(asym, abs(Rd[i, j] - Rd[j, i]))
+            sym_r[i, j] = (Rd[i, j] + Rd[j, i]) / 2
+            F[i, j] = Jd[i, j] - Rd[i, j]
+    if not skew / (1.0 + s_j) <= tol:
+        return 2
+    if not asym / (1.0 + s_r) <= tol:
         return 3
-    sym_r = (Rd + Rd.T) / 2
     for v in sym_r.ravel():
         if not np.isfinite(v):
             return 4
     # min eig(sym_r) >= -tol (1 + s_r): sym_r + tol (1 + s_r) I semidefinite
     if not _cholesky_ok(sym_r, tol * (1.0 + s_r), False):
         return 4
-    FP = _matmul(Jd - Rd, P)
+    FP = _matmul(F, P)
     scale = _absmax(A) + _absmax(FP)
-    if not _absmax(_matmul(G_perp, FP - A)) / (1.0 + scale) <= tol:
+    D = np.empty((n, n))
+    closed = 0.0
+    for i in range(n):
+        for j in range(n):
+            D[i, j] = FP[i, j] - A[i, j]
+            closed = _nanmax(closed, abs(Acl[i, j] - FP[i, j]))
+    if not _absmax(_matmul(G_perp, D)) / (1.0 + scale) <= tol:
         return 5
-    if not _absmax(Acl - FP) / (1.0 + scale) <= tol:
+    if not closed / (1.0 + scale) <= tol:
         return 6
     if not _cholesky_ok(P, 0.0, True):  # min eig(Pd) > 0
         return 7

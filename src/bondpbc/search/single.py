@@ -61,7 +61,7 @@ def certify_gain(lp: LinearPlant, k: np.ndarray) -> tuple[bool, np.ndarray]:
     if not np.isfinite(k).all():
         return False, _NO  # a non-finite closed loop: no design ("Jd skew")
     try:
-        code = checks_hold(lp.A, lp.Bu, k, lp.Q, lp.G_perp, TOL)
+        code = checks_hold(lp.A, lp.Bu, k, lp.Q, np.ascontiguousarray(lp.G_perp), TOL)
     except (np.linalg.LinAlgError, ValueError, ZeroDivisionError):
         return False, _NO  # no Lyapunov design: Jd, Rd, Pd all NaN, "Jd skew" fails
     if code:
