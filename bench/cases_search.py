@@ -42,7 +42,9 @@ process forked after ``prepare`` (as the report runs them; the set-up untimed):
 ``annotate`` adds each search's CPU seconds in its process (``cpu_seconds``, the target
 of issue 11's searches: <= 2 s each), its best objective and its optimisers' evaluations
 (``optimiser_evaluations``, from ``SearchResult.optimiser_runs``; null on an older
-tree).  Run the bench with another tree on ``PYTHONPATH`` for the old path's figures.
+tree) and the CPU seconds of the parent's ``prepare`` (``prepare_cpu_seconds``: what
+the forked searches inherit is paid there once).  Run the bench with another tree on
+``PYTHONPATH`` for the old path's figures.
 
 Examples
 --------
@@ -54,6 +56,7 @@ Examples
 from __future__ import annotations
 
 import contextlib
+import math
 from dataclasses import replace
 from typing import Any
 
@@ -251,9 +254,13 @@ def _fresh(name: str = "quarter_car_comfort") -> None:
 
 
 def _forked_setup() -> None:
+    import time
+
     from bondpbc.report.design_search import SEARCH_PROBLEMS, prepare
 
+    t0 = time.process_time()
     prepare(SEARCH_PROBLEMS)
+    _STATE["prepare_cpu"] = time.process_time() - t0
 
 
 def _forked() -> None:
@@ -369,6 +376,8 @@ def annotate(records: list[dict[str, Any]]) -> list[str]:
             rec["cpu_seconds"] = {k: round(v[0], 3) for k, v in got.items()}
             rec["best_objective"] = {k: v[1] for k, v in got.items()}
             rec["optimiser_evaluations"] = {k: v[2] for k, v in got.items()}
+            # the parent's share (what the searches inherit is paid there, once)
+            rec["prepare_cpu_seconds"] = round(_STATE.get("prepare_cpu", math.nan), 3)
             out.append(
                 "search_task_forked: "
                 + ", ".join(
