@@ -46,7 +46,7 @@ def test_compiled_certificate_is_the_batched_one(plant: str) -> None:
             held += 1
             assert np.array_equal(eig, cert.eigenvalues[i : i + 1])
         elif np.isfinite(K).all():
-            code = checks_hold(lp.A, lp.Bu, K, lp.Q, lp.G_perp, TOL)
+            code = checks_hold(lp.A, lp.Bu, K, lp.Q, np.ascontiguousarray(lp.G_perp), TOL)
             assert (CHECK_NAMES[code] or "eigenvalues") == str(cert.failed[i])
         with np.errstate(all="ignore"), warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
@@ -64,7 +64,7 @@ def test_the_compiled_checks_fail_as_the_batched_ones_on_a_wrong_annihilator() -
     bad = replace(lp, G_perp=lp.G_perp + 1.0)
     fam = StateFeedbackFamily(bad)
     for k, expect in ((np.zeros(4), ""), (np.array([0.0, 0.0, 0.5, 0.0]), "matching")):
-        code = checks_hold(bad.A, bad.Bu, k, bad.Q, bad.G_perp, TOL)
+        code = checks_hold(bad.A, bad.Bu, k, bad.Q, np.ascontiguousarray(bad.G_perp), TOL)
         cert = certify(bad, *fam.matrices(k[None]))
         assert CHECK_NAMES[code] == str(cert.failed[0]) == expect
         assert certify_gain(bad, k)[0] == bool(cert.holds[0]) == (expect == "")

@@ -10,21 +10,21 @@ Schur method, so ``P`` is not scipy's bits (measured on 6000 quarter-car gains: 
 relative on ill-conditioned loops; the checks read ``P`` through ``Acl P^-1`` and its
 definiteness, and LU's small residual keeps their verdicts); the eigenvalue bounds are
 Cholesky factorisations (``min eig(S) >= -c`` as ``S + c I`` semidefinite); loops, not
-numba's LAPACK bindings (whose compilation took ~12 s; this: ~2.2 CPU s, once per
-numba cache).  The checks are the batched
-ones with the same tolerances, on terms that are orders of magnitude inside or outside
-them for every gain but one within rounding of a tolerance
-(``tests/test_search_single_kernel.py`` compares the verdict and the failing check
-with the batched certificate on thousands of gains, certified and not).
+numba's LAPACK bindings (whose compilation took ~12 s; this: ~2.2 CPU s, once per numba
+cache).  The checks are the batched ones with the same tolerances, on terms that are
+orders of magnitude inside or outside them for every gain but one within rounding of a
+tolerance (``tests/test_search_single_kernel.py`` compares the verdict and the failing
+check with the batched certificate on thousands of gains, certified and not).
 
 Examples
 --------
 >>> import numpy as np
 >>> from bondpbc.search.families import TOL, linear_plant
 >>> lp = linear_plant("quarter_car")
->>> int(checks_hold(lp.A, lp.Bu, np.zeros(4), lp.Q, lp.G_perp, TOL))
+>>> G_perp = np.ascontiguousarray(lp.G_perp)  # as certify_gain passes it (one signature)
+>>> int(checks_hold(lp.A, lp.Bu, np.zeros(4), lp.Q, G_perp, TOL))
 0
->>> int(checks_hold(lp.A, lp.Bu, np.array([0, 0, -50.0, 0]), lp.Q, lp.G_perp, TOL))
+>>> int(checks_hold(lp.A, lp.Bu, np.array([0, 0, -50.0, 0]), lp.Q, G_perp, TOL))
 7
 """
 
@@ -151,6 +151,15 @@ def checks_hold(
     the first that fails (:data:`CHECK_NAMES`).
 
     ``tol``: the certificate's tolerance (``families.TOL``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from bondpbc.search.families import TOL, linear_plant
+    >>> lp = linear_plant("quarter_car")
+    >>> G_perp = np.ascontiguousarray(lp.G_perp)
+    >>> CHECK_NAMES[checks_hold(lp.A, lp.Bu, np.array([0, 0, -50.0, 0]), lp.Q, G_perp, TOL)]
+    'Hd Hessian > 0 at x*'
     """
     n = A.shape[0]
     Acl = np.empty((n, n))
