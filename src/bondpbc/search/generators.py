@@ -216,6 +216,31 @@ def _h2_bounds_gain(which: str, vc_max: float, tyre: float, travel: float) -> np
     return K
 
 
+def _h2_objective(pr: Any, K: np.ndarray) -> float:
+    """``output_norms(pr, K)["objective"]`` from the objective's rows alone (the same
+    arithmetic in the same order: the same bits; the other outputs' norms unread).
+
+    Examples
+    --------
+    >>> from bondpbc.cases.suspension_baselines import h2_comfort_problem
+    >>> from bondpbc.designs.h2_problem import output_norms
+    >>> pr, K = h2_comfort_problem("appendix"), np.array([[0.0, 0.0, 1.0, 2.0]])
+    >>> _h2_objective(pr, K) == output_norms(pr, K)["objective"]
+    True
+    """
+    from bondpbc.designs.h2_norms import gramian
+
+    W = gramian(pr, K)
+    K = np.atleast_2d(np.asarray(K, dtype=float))
+    total = 0.0
+    for name, (crow, d) in pr.rows.items():
+        if name in pr.objective:
+            row = crow.copy()
+            row[: pr.n] += d @ K
+            total += max(float(row @ W @ row), 0.0)
+    return math.sqrt(total)
+
+
 def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> None:
     """The H2-optimal state feedback under the problem's own (time-domain) limits.
 
@@ -227,7 +252,6 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
     a candidate of its own) and from the best ``h2`` grid candidate within the limits.
     """
     from bondpbc.cases.suspension_baselines import h2_comfort_problem
-    from bondpbc.designs.h2_problem import output_norms
 
     which = r.problem.parameter_set
     pr = h2_comfort_problem(which)
@@ -236,7 +260,7 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
     r.run(_Batch(fam, K_c, "h2_optimal-H2-bounds"), "h2_optimal", "H2-optimal, limits as H2 bounds")
 
     def h2(Kc: np.ndarray) -> float:
-        return float(pr.level * output_norms(pr, Kc)["objective"])
+        return float(pr.level * _h2_objective(pr, Kc))
 
     starts = [("the H2-bounds gain", K_c[0])]
     grid = [c for c in r.rows if c.origin == "h2" and c.within_limits]
@@ -303,7 +327,9 @@ def edit_structures(
     Every admissible edit set up to ``max_edits``, each derived at most once per process
     (:func:`bondpbc.search.structures.derive_structures`); a second problem on the same
     bond graph (other values) finds them derived.  ``meanwhile``: work of this process
-    to do while forked workers derive (called once in every case).
+    to do while forked workers derive (called once in every case).  Each solved
+    structure's functions are lambdified here too (once per structure: a search forked
+    after :func:`bondpbc.report.design_search.prepare` finds them compiled).
 
     Examples
     --------
@@ -322,7 +348,11 @@ def edit_structures(
     for n in {str(getattr(e, "modulus", getattr(e, "resistance", ""))) for es in sets for e in es}:
         a, b = mod if n.startswith("a") else res
         nominal[n] = math.sqrt(a * b)
-    return graph, derive_structures(graph, sets, nominal, workers=workers, meanwhile=meanwhile)
+    structures = derive_structures(graph, sets, nominal, workers=workers, meanwhile=meanwhile)
+    for s in structures:  # lambdified here, once: forked searches inherit them
+        if s.solved:
+            s.family(graph.params)
+    return graph, structures
 
 
 def _gen_edits(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> None:
