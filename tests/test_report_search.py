@@ -271,3 +271,30 @@ def test_optimiser_runs_are_shown_as_run() -> None:
             assert row in md
         shown[cap] = [(r["iterations"], r["evaluations"]) for r in runs]
     assert shown[4] != shown[40]
+
+
+def test_pool_submit_all_queues_every_task_before_any_starts() -> None:
+    """A worker that falls free while a batch is being queued takes the batch's first task,
+    not a task queued before the batch (the report's two searches ahead of the ISO rows);
+    a name repeated inside the batch or a wait for an unknown task is refused whole."""
+    with TaskPool(2) as pool:
+        pool.submit(Task("busy", time_sleep, (1.0,)))
+        pool.submit(Task("short", time_sleep, (0.05,)))
+        pool.submit(Task("earlier", abs, (-1,)))
+        pool.submit_all([Task("s0", abs, (-2,)), Task("s1", abs, (-3,), after=("s0",))], True)
+        for n in ("busy", "short", "earlier", "s0", "s1"):
+            assert pool.result(n).ok
+        starts = {n: a for n, (a, _) in pool.spans(0.0).items()}
+        assert starts["s0"] <= starts["earlier"] and starts["s1"] <= starts["earlier"]
+        with pytest.raises(ValueError, match="'x' was already submitted"):
+            pool.submit_all([Task("x", abs, (1,)), Task("x", abs, (2,))])
+        with pytest.raises(ValueError, match="waits for \\['nowhere'\\]"):
+            pool.submit_all([Task("y", abs, (1,), after=("nowhere",))])
+        assert "x" not in pool.names and "y" not in pool.names
+
+
+def time_sleep(s: float) -> float:
+    import time
+
+    time.sleep(s)
+    return s

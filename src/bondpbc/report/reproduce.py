@@ -190,8 +190,8 @@ def _start_search(
         return []
     prepare(search, kernels=not after)  # kernels being compiled (after): not loaded here
     names = [f"search:{i}" for i in range(len(search))]
-    for name, prob in reversed(list(zip(names, search, strict=True))):
-        pool.submit(Task(name, search_all, ((prob,),), after=after), first=True)
+    tasks = [Task(n, search_all, ((p,),), after=after) for n, p in zip(names, search, strict=True)]
+    pool.submit_all(tasks, first=True)  # all queued before a free worker takes any
     return names
 
 
@@ -245,12 +245,14 @@ def _compute(
 
     Independent work runs side by side in forked workers, queued as soon as what it
     needs exists: on a first run the compilations (:mod:`bondpbc.report.schedule`, one
-    task per group of compiled code, before anything else); the design engine (one task
-    per spec, at once: it needs nothing built here); the ISO 8608 roads (after the closed
+    task per group of compiled code, before anything else); the design engine (the specs of one
+    plant structure in one task, at once: it needs nothing built here,
+    :mod:`bondpbc.report.design_groups`); the ISO 8608 roads (after the closed
     loops); the design searches (after their structures are derived, ahead of the
-    queue: the longest work); the bump figures (after the bumps).  This process runs the
-    bumps, cross-check and traction meanwhile.  The wall time of this process's sections
-    and of the workers' tasks go into ``data["timings"]``.
+    queue: the longest work); the bump figures (after the bumps, ahead of the searches).
+    This process runs the bumps, cross-check, traction and its figure meanwhile, and waits
+    for a worker's result only when it has nothing left to do without it.  The wall time
+    of this process's sections and of the workers' tasks go into ``data["timings"]``.
 
     BLAS runs on one thread here and in every worker (forked: they inherit the limit):
     the matrices are small and the processes already fill the cores; OpenBLAS's own
@@ -286,6 +288,8 @@ def _compute_all(
             # built once here, before the workers below are forked: they share them
             traction.vehicle_params()
             traction.reduced_plant()
+        with clock.section("loading matplotlib"):
+            figures.load_matplotlib()  # once, here: the workers forked below share it
         with clock.section("ISO 8608 roads"):
             bl.iso_roads()
         for s in SETS:
@@ -298,11 +302,9 @@ def _compute_all(
         bar.step("bump runs")
         with clock.section("bump runs"):
             bumps = runs.bump_runs(loops)
-        qc = sec.quarter_car(bumps)
-        with clock.section("loading matplotlib"):
-            figures.load_matplotlib()  # once, here: the figure worker forked below shares it
         # the figures of the bumps in a worker (it sees them: forked), ahead of the queue
         pool.submit(Task("figures", _figures, (work, bumps)), first=True)
+        qc = sec.quarter_car(bumps)
         # the linear work first: on a first run the solver still compiles in its worker
         with clock.section("cross-check"):
             cross = sec.cross_check(bumps)
@@ -326,13 +328,8 @@ def _compute_all(
                     bound.law_params,
                     bound.data["equilibrium"]["p_r"],
                 )
-        bar.step("figures")
-        with clock.section("waiting for the figures"):
-            drawn = pool.result("figures")
-        if not drawn.ok:
-            raise RuntimeError(f"the figures could not be drawn: {drawn.message}")
         with clock.section("traction figure"):
-            files = [*drawn.value, *figures.all_paths([figures.fig_traction(tr_runs, work)])]
+            traction_files = figures.all_paths([figures.fig_traction(tr_runs, work)])
         tr = sec.traction_entries(tr_runs)
         with clock.section("LuGre numbers"):
             lug = sec.lugre_numbers()
@@ -341,6 +338,12 @@ def _compute_all(
             holding = sec.holding_quarter_car(outcomes, qc)
         with clock.section("units check"):
             units = sec.units_check(outcomes)
+        bar.step("figures")
+        with clock.section("waiting for the figures"):
+            drawn = pool.result("figures")
+        if not drawn.ok:
+            raise RuntimeError(f"the figures could not be drawn: {drawn.message}")
+        files = [*drawn.value, *traction_files]
         bar.step("baselines")
         iso = {}
         with clock.section("waiting for the ISO 8608 roads"):

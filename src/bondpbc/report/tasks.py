@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from multiprocessing.connection import Connection, wait
 from types import TracebackType
@@ -191,19 +191,43 @@ class TaskPool:
         ...     pool.result("t").value
         3
         """
-        if task.name in self._names:
-            raise ValueError(f"task '{task.name}' was already submitted; give each a new name")
-        unknown = [a for a in task.after if a not in self._names]
-        if unknown:
-            raise ValueError(
-                f"task '{task.name}' waits for {unknown}, which were not submitted; submit "
-                "them first"
-            )
-        self._names.add(task.name)
+        self.submit_all([task], first)
+
+    def submit_all(self, tasks: Sequence[Task], first: bool = False) -> None:
+        """Queue ``tasks`` in their order (``first``: all of them before the tasks already
+        queued), then start what the free workers can take.
+
+        One call, not one :meth:`submit` per task: a worker that falls free between two
+        submits would otherwise take a task queued earlier before the later ones of
+        ``tasks`` are queued.
+
+        Examples
+        --------
+        >>> with TaskPool(1) as pool:
+        ...     pool.submit(Task("slow", time.sleep, (0.2,)))
+        ...     pool.submit(Task("last", abs, (-1,)))
+        ...     pool.submit_all([Task("a", abs, (-2,)), Task("b", abs, (-3,))], first=True)
+        ...     _ = [pool.result(n) for n in ("slow", "a", "b", "last")]
+        ...     [n for n, _ in sorted(pool.spans(0.0).items(), key=lambda kv: kv[1])]
+        ['slow', 'a', 'b', 'last']
+        """
+        batch: list[Task] = []
+        for task in tasks:
+            if task.name in self._names or task.name in {t.name for t in batch}:
+                raise ValueError(f"task '{task.name}' was already submitted; give each a new name")
+            known = self._names | {t.name for t in batch}
+            unknown = [a for a in task.after if a not in known]
+            if unknown:
+                raise ValueError(
+                    f"task '{task.name}' waits for {unknown}, which were not submitted; "
+                    "submit them first"
+                )
+            batch.append(task)
+        self._names.update(t.name for t in batch)
         if first:
-            self._queue.insert(0, task)
+            self._queue[:0] = batch
         else:
-            self._queue.append(task)
+            self._queue.extend(batch)
         self._pump(0.0)
 
     @property
