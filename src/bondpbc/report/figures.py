@@ -359,14 +359,19 @@ def all_paths(paths: Sequence[tuple[Path, Path]]) -> list[str]:
 
 
 def report_figures(
-    out_dir: str | Path, bumps: Mapping[tuple[str, str, int], BumpRun], sets: Sequence[str]
+    out_dir: str | Path,
+    bumps: Mapping[tuple[str, str, int], BumpRun],
+    sets: Sequence[str],
+    fixed: bool = True,
 ) -> list[str]:
     """Every figure of the report but the traction one, written into ``out_dir``.
 
-    Figures 5.2 and 5.3, 5.7 (2 m/s) and 5.8 (10 m/s) for each parameter set in ``sets``
-    (``bumps[set, "passive" | "thesis", speed]``) and the quarter-car bond graph, each as
-    PNG and SVG; the paths written, in that order.  The cyclic garbage collector is paused
-    while they are drawn (:func:`~bondpbc.report._fig_mpl.gc_paused`).
+    Figures 5.2 and 5.3 (``fixed``), 5.7 (2 m/s) and 5.8 (10 m/s) for each parameter set
+    in ``sets`` (``bumps[set, "passive" | "thesis", speed]``) and the quarter-car bond
+    graph (``fixed``), each as PNG and SVG; the paths written, in that order.  The
+    ``fixed`` figures need no run: the report draws them in a worker of their own before
+    the bumps exist, and each parameter set's in another.  The cyclic garbage collector
+    is paused while they are drawn (:func:`~bondpbc.report._fig_mpl.gc_paused`).
 
     Examples
     --------
@@ -374,20 +379,25 @@ def report_figures(
     >>> with tempfile.TemporaryDirectory() as d:  # no parameter set: 5.2, 5.3, the graph
     ...     [Path(p).name for p in report_figures(d, {}, ())][-2:]
     ['bondgraph_quarter_car.png', 'bondgraph_quarter_car.svg']
+    >>> report_figures("unused", {}, (), fixed=False)
+    []
     """
     from bondpbc.bondgraph import load_model
     from bondpbc.drawing import save_drawings
 
     out = Path(out_dir)
+    paths: list[Any] = []
     with gc_paused():
-        paths = [fig_lugre_steady_state(out), fig_invariant_set(out)]
+        if fixed:
+            paths += [fig_lugre_steady_state(out), fig_invariant_set(out)]
         for s in sets:
             for v, num in ((2, "5.7"), (10, "5.8")):
                 paths.append(fig_bump(bumps[s, "passive", v], bumps[s, "thesis", v], out, num))
-        png, svg = save_drawings(
-            load_model("quarter_car"),
-            out / "bondgraph_quarter_car.png",
-            out / "bondgraph_quarter_car.svg",
-        )
-        paths.append((png, svg))
+        if fixed:
+            png, svg = save_drawings(
+                load_model("quarter_car"),
+                out / "bondgraph_quarter_car.png",
+                out / "bondgraph_quarter_car.svg",
+            )
+            paths.append((png, svg))
     return all_paths(paths)

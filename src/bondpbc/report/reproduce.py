@@ -290,6 +290,8 @@ def _compute_all(
             traction.reduced_plant()
         with clock.section("loading matplotlib"):
             figures.load_matplotlib()  # once, here: the workers forked below share it
+        # the figures that need no run (5.2, 5.3, the bond graph): a task of their own now
+        pool.submit(Task("figures:fixed", figures.report_figures, (work, {}, (), True)))
         with clock.section("ISO 8608 roads"):
             bl.iso_roads()
         for s in SETS:
@@ -302,8 +304,12 @@ def _compute_all(
         bar.step("bump runs")
         with clock.section("bump runs"):
             bumps = runs.bump_runs(loops)
-        # the figures of the bumps in a worker (it sees them: forked), ahead of the queue
-        pool.submit(Task("figures", _figures, (work, bumps)), first=True)
+        # the figures of the bumps, one task per parameter set (they see the runs: forked),
+        # ahead of the queue: finer tasks than one for all, so that no core idles at the end
+        fig_tasks = [
+            Task(f"figures:{s}", figures.report_figures, (work, bumps, (s,), False)) for s in SETS
+        ]
+        pool.submit_all(fig_tasks, first=True)
         qc = sec.quarter_car(bumps)
         # the linear work first: on a first run the solver still compiles in its worker
         with clock.section("cross-check"):
@@ -340,15 +346,22 @@ def _compute_all(
             units = sec.units_check(outcomes)
         bar.step("figures")
         with clock.section("waiting for the figures"):
-            drawn = pool.result("figures")
-        if not drawn.ok:
-            raise RuntimeError(f"the figures could not be drawn: {drawn.message}")
-        files = [*drawn.value, *traction_files]
+            # the last queued first: one still waiting for a worker is drawn here instead
+            order = ["figures:fixed", *(t.name for t in fig_tasks)]
+            took = {t: pool.result(t, here=True) for t in reversed(order)}
+            drawn = {t: took[t] for t in order}
+        failed = [f"{t}: {o.message}" for t, o in drawn.items() if not o.ok]
+        if failed:
+            raise RuntimeError(f"the figures could not be drawn: {'; '.join(failed)}")
+        fixed = drawn.pop("figures:fixed").value
+        graph = [f for f in fixed if Path(f).name.startswith("bondgraph_")]
+        per_set = [f for o in drawn.values() for f in o.value]
+        files = [*(f for f in fixed if f not in graph), *per_set, *graph, *traction_files]
         bar.step("baselines")
         iso = {}
         with clock.section("waiting for the ISO 8608 roads"):
             for s in SETS:
-                got = pool.result(f"iso:{s}")
+                got = pool.result(f"iso:{s}", here=True)
                 if not got.ok:
                     raise RuntimeError(f"ISO 8608 road runs ({s}) failed: {got.message}")
                 iso[s] = got.value
@@ -356,7 +369,10 @@ def _compute_all(
         with clock.section("waiting for the design search"):
             search_data = _search_data(pool, names)
         workers = pool.seconds()
-        workers_cpu = pool.cpu_seconds()
+        # a task run here (nothing else to do while it waited for a worker) is in the
+        # waiting section's CPU, not counted again among the workers'
+        ran_here = sorted(n for n in workers if pool.result(n).here)
+        workers_cpu = {n: c for n, c in pool.cpu_seconds().items() if n not in ran_here}
         spans = pool.spans(clock.origin)
     clock.between = None  # the pool is closed
     with clock.section("tables, baselines and notes"):
@@ -396,6 +412,7 @@ def _compute_all(
         "workers": workers,
         "here_cpu": clock.cpu,
         "workers_cpu": workers_cpu,
+        "run_here": ran_here,
         # start and end of every section here and every worker task, seconds into the run
         "timeline": {
             k: [round(a, 3), round(b, 3)]
@@ -403,11 +420,6 @@ def _compute_all(
         },
     }
     return data, files
-
-
-def _figures(out: Path, bumps: Any) -> list[str]:
-    """Every figure but the traction one (drawn when the engine's runs are in)."""
-    return figures.report_figures(out, bumps, SETS)
 
 
 def reproduce(

@@ -90,6 +90,9 @@ class TaskOutcome:
     started
         When the task started (``time.perf_counter()`` of the pool's process; 0.0 when
         unknown): with ``seconds``, where it sat in the run (``TaskPool.spans``).
+    here
+        The task ran in the pool's own process (no ``fork`` on this platform, or
+        :meth:`TaskPool.result` with ``here``): its CPU time is then also the caller's.
 
     Examples
     --------
@@ -104,6 +107,7 @@ class TaskOutcome:
     seconds: float = 0.0
     cpu_seconds: float = 0.0
     started: float = 0.0
+    here: bool = False
 
     @property
     def ok(self) -> bool:
@@ -303,8 +307,13 @@ class TaskPool:
         """
         self._pump(0.0)
 
-    def result(self, name: str) -> TaskOutcome:
+    def result(self, name: str, here: bool = False) -> TaskOutcome:
         """Wait for the task ``name`` and return its outcome.
+
+        ``here``: if the task has not started yet (every worker busy) but could (the
+        tasks it waits for are done) and has no time limit, run it in this process now
+        instead of waiting for a worker: a caller with nothing else to do then works
+        instead of idling (its outcome says ``here``).
 
         Examples
         --------
@@ -312,9 +321,25 @@ class TaskPool:
         ...     pool.submit(Task("t", abs, (-2,)))
         ...     pool.result("t").seconds >= 0.0
         True
+        >>> with TaskPool(1) as pool:
+        ...     pool.submit(Task("busy", time.sleep, (0.5,)))
+        ...     pool.submit(Task("next", abs, (-3,)))
+        ...     out = pool.result("next", here=True)
+        ...     out.value, out.here, pool.result("busy").here
+        (3, True, False)
         """
         if name not in self._names:
             raise KeyError(f"no task named '{name}' was submitted")
+        if here and name not in self._done:
+            self._pump(0.0)
+            task = next((t for t in self._queue if t.name == name), None)
+            if (
+                task is not None
+                and task.timeout is None
+                and all(a in self._done for a in task.after)
+            ):
+                self._queue.remove(task)
+                self._run_here(task)
         while name not in self._done:
             self._pump(0.5)
         return self._done[name]
@@ -333,11 +358,7 @@ class TaskPool:
     # -------------------------------------------------------------- internals
     def _start(self, task: Task) -> None:
         if not self._fork:  # no fork here: run in this process
-            t0 = time.perf_counter()
-            status, value, message, cpu = _call(task)
-            self._done[task.name] = TaskOutcome(
-                task.name, status, value, message, time.perf_counter() - t0, cpu, t0
-            )
+            self._run_here(task)
             return
         ctx = mp.get_context("fork")
         recv, send = ctx.Pipe(duplex=False)
@@ -357,6 +378,13 @@ class TaskPool:
             r.proc.terminate()
         r.proc.join(5)
         r.conn.close()
+
+    def _run_here(self, task: Task) -> None:
+        t0 = time.perf_counter()
+        status, value, message, cpu = _call(task)
+        self._done[task.name] = TaskOutcome(
+            task.name, status, value, message, time.perf_counter() - t0, cpu, t0, here=True
+        )
 
     def _next(self) -> Task | None:
         """The first queued task whose ``after`` tasks are all done (removed), or None."""
