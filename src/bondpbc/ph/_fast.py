@@ -30,9 +30,6 @@ p**2/(2*m)
 
 from __future__ import annotations
 
-import gc
-from collections.abc import Iterator
-from contextlib import contextmanager
 from functools import cmp_to_key
 
 import sympy as sp
@@ -41,6 +38,7 @@ from sympy.core.containers import Dict, Tuple
 from sympy.core.expr import Expr
 from sympy.core.sorting import _nodes
 
+from bondpbc._gc import no_gc
 from bondpbc.expr import as_sympy
 
 __all__ = ["fast_add", "fast_neg", "immutable_sparse", "no_gc", "quadratic_energy"]
@@ -280,29 +278,3 @@ def _symbol_power(x: sp.Symbol, k: sp.Integer) -> sp.Expr:
     obj = sp.Pow._exec_constructor_postprocessors(obj)
     obj.is_commutative = True  # as Pow.__new__ sets it (base and exponent commute)
     return obj  # type: ignore[no-any-return]
-
-
-@contextmanager
-def no_gc() -> Iterator[None]:
-    """Pause Python's cyclic garbage collector for a bulk construction.
-
-    Building a large model allocates hundreds of thousands of sympy objects; each
-    collection of the oldest generation visits every live object, so with the collector
-    on the total cost grows faster than the model.  The previous state is restored on
-    exit (also on an exception); reference counting still frees everything acyclic.
-
-    Examples
-    --------
-    >>> with no_gc():
-    ...     gc.isenabled()
-    False
-    >>> gc.isenabled()
-    True
-    """
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            gc.enable()

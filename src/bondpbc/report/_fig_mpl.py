@@ -31,11 +31,10 @@ True
 
 from __future__ import annotations
 
-import gc
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+from bondpbc._gc import no_gc as gc_paused
 
 __all__ = ["PNG_COMPRESS_LEVEL", "PNG_DPI", "gc_paused", "new_figure", "save_png_svg", "settle"]
 
@@ -96,25 +95,3 @@ def save_png_svg(fig: Any, out_dir: str | Path, stem: str) -> tuple[Path, Path]:
     fig.savefig(png, dpi=PNG_DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     fig.savefig(svg)
     return png, svg
-
-
-@contextmanager
-def gc_paused() -> Iterator[None]:
-    """The cyclic garbage collector off inside the block, back as it was after it.
-
-    Examples
-    --------
-    >>> import gc
-    >>> with gc_paused():
-    ...     gc.isenabled()
-    False
-    >>> gc.isenabled()
-    True
-    """
-    was = gc.isenabled()
-    gc.disable()
-    try:
-        yield
-    finally:
-        if was:
-            gc.enable()
