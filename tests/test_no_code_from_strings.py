@@ -279,3 +279,27 @@ def test_sweep_with_the_payload_nested_in_matrices_and_mappings(
     calls, ran = _sweep(NESTED[1:], limit=1.0)
     assert calls > 600
     assert ran == [], ran
+
+
+def test_text_inside_sets_dict_keys_and_numpy_arrays_is_refused() -> None:
+    """sympy converts a set, a dict key and a NumPy array element by element, so text
+    inside them would be parsed (an object array with a payload ran it); as_sympy
+    refuses them as it refuses text at the top or in lists, and keeps numbers."""
+    import numpy as np
+
+    from bondpbc.errors import ExpressionError
+    from bondpbc.expr import as_sympy
+
+    payload = "__import__('os').getcwd()"
+    for v in (
+        {payload},
+        frozenset({"y"}),
+        {payload: 1},
+        np.array([payload], dtype=object),
+        np.array(["1 + x"]),
+        [np.array([[1.0, 2.0]]), (np.array([payload], dtype=object),)],
+    ):
+        with pytest.raises(ExpressionError, match="is text"):
+            as_sympy(v)
+    assert list(as_sympy(np.array([1.0, 2.0]))) == [1.0, 2.0]
+    assert as_sympy({1: 2}) == {sp.Integer(1): sp.Integer(2)}

@@ -401,9 +401,13 @@ def _to_expr(el: Element, allowed: Mapping[str, sp.Symbol]) -> sp.Expr:
     if isinstance(value, bool):
         raise ParameterError(f"element {lab}: {el.law} value {value!r} is not a number")
     if isinstance(value, (int, float, sp.Basic)):
-        expr = sp.sympify(value)
-        if isinstance(value, float):
+        # a number or a sympy object (text was parsed above): no sympify needed
+        if isinstance(value, sp.Basic):
+            expr = value
+        elif isinstance(value, float):
             expr = sp.Float(value)
+        else:
+            expr = sp.Integer(value)
         if not isinstance(expr, sp.Expr):
             raise ParameterError(f"element {lab}: {el.law} value {value!r} is not an expression")
         repl = {}
@@ -434,7 +438,7 @@ def _check_range(el: Element, expr: sp.Expr, values: Mapping[sp.Symbol, float]) 
     # a bare parameter (large generated graphs): its value, without sympy arithmetic
     num = sp.Float(values[expr]) if isinstance(expr, sp.Symbol) else None
     if num is None:
-        num = sp.sympify(expr.xreplace(values) if expr.free_symbols else expr)
+        num = expr.xreplace(values) if expr.free_symbols else expr
     lab = element_label(el)
     not_finite = ParameterError(
         f"element {lab}: {el.law} {el.value} is not finite at the parameter values "

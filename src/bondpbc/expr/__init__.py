@@ -90,9 +90,15 @@ bondpbc.expr.parse(text, symbols) first
     return sp.sympify(value)
 
 
+def _numpy_kind(value: Any) -> str:
+    """The dtype kind of a NumPy array or scalar, else ``""``."""
+    dtype = getattr(value, "dtype", None) if type(value).__module__ == "numpy" else None
+    return str(getattr(dtype, "kind", ""))
+
+
 def refuse_text(*values: Any, what: str = "value") -> None:
-    """Raise if any value is text, or holds text in a list, tuple or dict value (sympy
-    would ``sympify`` it, that is, run it as Python).
+    """Raise if any value is text, or holds text in a list, tuple, set, dict value or
+    NumPy array (sympy would ``sympify`` it, that is, run it as Python).
 
     Parameters
     ----------
@@ -114,6 +120,12 @@ def refuse_text(*values: Any, what: str = "value") -> None:
     ...
     bondpbc.errors.ExpressionError: g is text ('x'): parse it with \
 bondpbc.expr.parse(text, symbols) first
+    >>> import numpy as np
+    >>> refuse_text(np.array(["x + 1"], dtype=object), what="g")
+    Traceback (most recent call last):
+    ...
+    bondpbc.errors.ExpressionError: g is text ('x + 1'): parse it with \
+bondpbc.expr.parse(text, symbols) first
     """
     todo = list(values)
     while todo:
@@ -123,7 +135,10 @@ bondpbc.expr.parse(text, symbols) first
             raise ExpressionError(
                 f"{what} is text ({shown!r}): parse it with bondpbc.expr.parse(text, symbols) first"
             )
-        if isinstance(value, list | tuple):
+        if isinstance(value, list | tuple | set | frozenset):
             todo.extend(value)
         elif isinstance(value, dict):
             todo.extend(value.values())
+        elif _numpy_kind(value) in ("U", "S", "O"):
+            # sympy converts an array element by element: text in it would be parsed
+            todo.extend(value.ravel().tolist() if value.ndim else [value.item()])
