@@ -43,7 +43,16 @@ import sympy as sp
 from bondpbc.errors import DesignError
 from bondpbc.expr import as_sympy, refuse_text
 
-__all__ = ["DEFAULT", "TARGET", "Budget", "BudgetExceeded", "bounded", "check_size", "solve"]
+__all__ = [
+    "DEFAULT",
+    "TARGET",
+    "Budget",
+    "BudgetExceeded",
+    "alarm_call",
+    "bounded",
+    "check_size",
+    "solve",
+]
 
 T = TypeVar("T")
 
@@ -148,35 +157,56 @@ def bounded(
     >>> bounded("sum", sum, [1, 2, 3])
     6
     """
+    try:
+        return alarm_call(budget.seconds, _Expired, fn, *args, **kwargs)
+    except _Expired as exc:
+        raise BudgetExceeded(
+            f"{step}: stopped after {exc.args[0]:g} s (time budget)" + (f"; {hint}" if hint else "")
+        ) from None
+
+
+def alarm_call(
+    seconds: float, error: type[BaseException], fn: Callable[..., T], *args: Any, **kwargs: Any
+) -> T:
+    """``fn(*args, **kwargs)``, stopped by ``error(limit)`` raised after ``seconds`` of wall
+    time (``limit``: ``seconds``, or less when an outer alarm ends sooner).
+
+    A ``SIGALRM`` that repeats every 0.05 s once the time is up: Python runs a signal
+    handler at the next bytecode, which may be inside a ``__del__`` or a GC callback,
+    where an exception is printed and dropped; the next alarm then stops the call.  After
+    the call a late alarm does nothing.  An outer alarm (another ``alarm_call`` around
+    this one) gets back what is left of its time.  Outside the main thread, or where
+    ``SIGALRM`` does not exist, ``fn`` runs without a limit.
+
+    Examples
+    --------
+    >>> import time
+    >>> try:
+    ...     alarm_call(0.05, TimeoutError, time.sleep, 5.0)
+    ... except TimeoutError as exc:
+    ...     print("stopped after", exc.args[0])
+    stopped after 0.05
+    """
     usable = threading.current_thread() is threading.main_thread() and hasattr(signal, "SIGALRM")
     if not usable:
         return fn(*args, **kwargs)
     armed = [True]
+    old_delay, old_interval = signal.getitimer(signal.ITIMER_REAL)
+    limit = min(seconds, old_delay) if old_delay > 0 else seconds
+    limit = max(float(limit), 1e-3)
 
     def expire(signum: int, frame: Any) -> None:
-        # The alarm repeats every _REPEAT s: Python runs a signal handler at the next
-        # bytecode, which may be inside a __del__ or a GC callback, where an exception is
-        # printed and dropped; the next alarm then stops the call.  After the call has
-        # ended (armed is False) a late alarm does nothing.
         if armed[0]:
-            raise _Expired
+            raise error(limit)
 
     previous = signal.signal(signal.SIGALRM, expire)
-    old_delay, old_interval = signal.getitimer(signal.ITIMER_REAL)
-    limit = min(budget.seconds, old_delay) if old_delay > 0 else budget.seconds
     t0 = time.monotonic()
     try:
-        try:
-            signal.setitimer(signal.ITIMER_REAL, limit, _REPEAT)
-            return fn(*args, **kwargs)
-        finally:
-            armed[0] = False
-            signal.setitimer(signal.ITIMER_REAL, 0)
-    except _Expired:
-        raise BudgetExceeded(
-            f"{step}: stopped after {limit:g} s (time budget)" + (f"; {hint}" if hint else "")
-        ) from None
+        signal.setitimer(signal.ITIMER_REAL, limit, _REPEAT)
+        return fn(*args, **kwargs)
     finally:
+        armed[0] = False
+        signal.setitimer(signal.ITIMER_REAL, 0)
         signal.signal(signal.SIGALRM, previous)
         if old_delay > 0:  # an outer timer: give it back what is left of it
             left = max(old_delay - (time.monotonic() - t0), 1e-3)

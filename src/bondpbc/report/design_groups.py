@@ -19,8 +19,6 @@ Examples
 from __future__ import annotations
 
 import math
-import signal
-import threading
 import time
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
@@ -30,10 +28,6 @@ from bondpbc.errors import BondPBCError
 __all__ = ["SpecTimeout", "design_group_task", "group_specs", "with_time_limit"]
 
 T = TypeVar("T")
-
-#: seconds between repeated alarms once a limit has passed (a handler that ran inside a
-#: ``__del__`` has its exception dropped; the next alarm stops the call)
-_REPEAT = 0.05
 
 
 class SpecTimeout(BaseException):
@@ -50,9 +44,8 @@ class SpecTimeout(BaseException):
 def with_time_limit(seconds: float | None, fn: Callable[..., T], *args: Any) -> T:
     """``fn(*args)``, stopped by :class:`SpecTimeout` after ``seconds`` of wall time.
 
-    Only in the main thread where ``SIGALRM`` exists (a forked worker's one thread);
-    elsewhere, or with ``seconds`` None, ``fn`` runs without a limit.  The previous
-    ``SIGALRM`` handler is restored after the call.
+    :func:`bondpbc.designs.budget.alarm_call` (a repeating ``SIGALRM``; main thread only,
+    the previous handler restored after the call); with ``seconds`` None, no limit.
 
     Examples
     --------
@@ -63,25 +56,11 @@ def with_time_limit(seconds: float | None, fn: Callable[..., T], *args: Any) -> 
     ...     print("stopped")
     stopped
     """
-    main = threading.current_thread() is threading.main_thread()
-    if seconds is None or not main or not hasattr(signal, "setitimer"):
+    from bondpbc.designs.budget import alarm_call
+
+    if seconds is None:
         return fn(*args)
-    armed = [True]
-
-    def expire(signum: int, frame: Any) -> None:
-        if armed[0]:
-            raise SpecTimeout
-
-    previous = signal.signal(signal.SIGALRM, expire)
-    try:
-        signal.setitimer(signal.ITIMER_REAL, max(float(seconds), 1e-3), _REPEAT)
-        try:
-            return fn(*args)
-        finally:
-            armed[0] = False
-            signal.setitimer(signal.ITIMER_REAL, 0)
-    finally:
-        signal.signal(signal.SIGALRM, previous)
+    return alarm_call(seconds, SpecTimeout, fn, *args)
 
 
 def _structure_key(spec: Any) -> Any:
