@@ -23,7 +23,20 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["solve_sdp"]
+__all__ = ["sdp_solver", "solve_sdp"]
+
+
+def sdp_solver(solver: str | None) -> str:
+    """``solver``, or the default: CLARABEL if installed, else SCS.
+
+    Examples
+    --------
+    >>> sdp_solver("SCS"), sdp_solver(None) in ("CLARABEL", "SCS")
+    ('SCS', True)
+    """
+    import cvxpy as cp
+
+    return solver or ("CLARABEL" if "CLARABEL" in cp.installed_solvers() else "SCS")
 
 
 def solve_sdp(prob: Any, solver: str | None) -> str:
@@ -48,9 +61,7 @@ def solve_sdp(prob: Any, solver: str | None) -> str:
     >>> solve_sdp(cp.Problem(cp.Minimize(x), [x >= 1]), "SCS")
     'SCS'
     """
-    import cvxpy as cp
-
-    chosen = solver or ("CLARABEL" if "CLARABEL" in cp.installed_solvers() else "SCS")
+    chosen = sdp_solver(solver)
     if chosen.upper() == "CLARABEL":
         prob.solve(solver=chosen, max_threads=1)
     else:

@@ -53,7 +53,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from bondpbc.designs._cvx import solve_sdp
+from bondpbc.designs._cvx import sdp_solver, solve_sdp
 from bondpbc.designs.h2_direct import cost_and_gradient, h2_optimal, problem_scale
 from bondpbc.designs.h2_problem import H2Problem, Limit, Output, OutputText, h2_problem
 from bondpbc.designs.h2_result import H2Result, _as_problem, _equilibrium, _finish, _infeasible
@@ -185,7 +185,7 @@ def h2_synthesis(
     for lim in limits:
         cons.append(schur(lim.gamma**2 / (e0 * eta(lim.output)) ** 2, lim.output))
     prob = cp.Problem(cp.Minimize(sum(ws)), cons)
-    chosen = solver or ("CLARABEL" if "CLARABEL" in cp.installed_solvers() else "SCS")
+    chosen = sdp_solver(solver)
     try:
         solve_sdp(prob, chosen)
         status = str(prob.status)

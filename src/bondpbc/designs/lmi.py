@@ -57,7 +57,7 @@ from typing import Literal
 import numpy as np
 import sympy as sp
 
-from bondpbc.designs._cvx import solve_sdp
+from bondpbc.designs._cvx import sdp_solver, solve_sdp
 from bondpbc.designs.certificate import Check
 from bondpbc.designs.linear_plant import annihilator, equilibrium, linear_data, numeric_matrix
 from bondpbc.ph.system import PHSystem
@@ -310,7 +310,7 @@ def synthesize(
     gain = cp.norm(Yz, "fro") if structure.objective == "min_gain" else 0
     obj = cp.Minimize(gain)
     prob = cp.Problem(obj, cons)
-    chosen = solver or ("CLARABEL" if "CLARABEL" in cp.installed_solvers() else "SCS")
+    chosen = sdp_solver(solver)
     try:
         solve_sdp(prob, chosen)
         status = str(prob.status)

@@ -53,7 +53,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from bondpbc.designs._cvx import solve_sdp
+from bondpbc.designs._cvx import sdp_solver, solve_sdp
 from bondpbc.designs.certificate import Certificate, Check
 from bondpbc.designs.saturation_ellipsoid import (
     BoundLike,
@@ -371,7 +371,7 @@ def largest_region(
             raise DesignError(f"input {i}: u* = {u_star[i]:.6g} is outside [{lo:g}, {hi:g}]")
         cons.append(Kz[i] @ X @ Kz[i] <= room**2)
     prob = cp.Problem(cp.Maximize(cp.log_det(X)), cons)
-    chosen = solver or ("CLARABEL" if "CLARABEL" in cp.installed_solvers() else "SCS")
+    chosen = sdp_solver(solver)
     solve_sdp(prob, chosen)
     if X.value is None:
         raise DesignError(f"largest_region: no invariant ellipsoid (solver status {prob.status})")
