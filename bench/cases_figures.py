@@ -28,7 +28,7 @@ _CPU: dict[str, float] = {}
 
 def _setup() -> None:
     from bondpbc.report import figures, runs
-    from bondpbc.report.reproduce import _loops
+    from bondpbc.report.compute import _loops
 
     loops, _ = _loops()
     _STATE["bumps"] = runs.bump_runs(loops)

@@ -36,8 +36,8 @@ import numpy as np  # noqa: E402
 
 from bondpbc.cases import traction  # noqa: E402
 from bondpbc.report import baselines as bl  # noqa: E402
+from bondpbc.report import compute, runs  # noqa: E402
 from bondpbc.report import reproduce as rep  # noqa: E402
-from bondpbc.report import runs  # noqa: E402
 from bondpbc.report import sections as sec  # noqa: E402
 from bondpbc.report.design_search import SEARCH_PROBLEMS, prepare  # noqa: E402
 from bondpbc.report.designs import ENGINE_SPECS, bundled_specs, design_task, preload  # noqa: E402
@@ -72,7 +72,7 @@ def main() -> None:
         importlib.import_module("cvxpy")
 
     def closed_loops() -> Any:
-        got = rep._loops()
+        got = compute._loops()
         traction.vehicle_params()
         traction.reduced_plant()
         return got

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from bondpbc.report.reproduce import _numba_registries
+from bondpbc.report.compute import _numba_registries
 
 
 def _numba_modules() -> set[str]:

@@ -88,11 +88,10 @@ def _cmd_design(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from bondpbc.report.design_search import SEARCH_PROBLEMS
     from bondpbc.report.reproduce import reproduce
 
     progress = args.progress or sys.stderr.isatty()
-    search = () if args.no_search else SEARCH_PROBLEMS
+    search = () if args.no_search else None  # None: the bundled problems
     report = reproduce(out_dir=args.out, force=args.force, progress=progress, search=search)
     if args.json:
         print(json.dumps(report.as_dict(), indent=2))

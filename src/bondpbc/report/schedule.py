@@ -123,10 +123,12 @@ def compile_search() -> None:
 _COMPILERS = {"solver": compile_solver, "linear": compile_linear, "search": compile_search}
 
 
-def submit_compilations(pool: TaskPool, groups: Sequence[str] = tuple(GROUPS)) -> dict[str, str]:
+def submit_compilations(
+    pool: TaskPool, groups: Sequence[str] = tuple(GROUPS), first: bool = False
+) -> dict[str, str]:
     """Queue one compile task per group of ``groups`` missing from numba's cache (after
-    the tasks of the groups it calls, :data:`NEEDS`); ``group -> task name`` of those
-    queued (empty on a warm run).
+    the tasks of the groups it calls, :data:`NEEDS`; ``first``: ahead of the tasks
+    already queued); ``group -> task name`` of those queued (empty on a warm run).
 
     Examples
     --------
@@ -134,9 +136,11 @@ def submit_compilations(pool: TaskPool, groups: Sequence[str] = tuple(GROUPS)) -
     ...     names = submit_compilations(pool, ["linear"])  # doctest: +SKIP
     """
     names: dict[str, str] = {}
+    tasks = []
     for group in groups:
         if not cached(group):
             names[group] = f"compile:{group}"
             after = tuple(names[g] for g in NEEDS.get(group, ()) if g in names)
-            pool.submit(Task(names[group], _COMPILERS[group], after=after))
+            tasks.append(Task(names[group], _COMPILERS[group], after=after))
+    pool.submit_all(tasks, first=first)
     return names
