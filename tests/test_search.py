@@ -146,7 +146,9 @@ def test_numeric_certificate_agrees_with_the_engine_on_samples() -> None:
 def test_small_search_counts_and_ranking() -> None:
     p = load_problem("quarter_car_comfort")
     gens = tuple(g for g in p.generators if g.kind in ("passive", "skyhook", "thesis"))
-    gens = tuple(replace(g, options={**g.options, "grid": 4}) for g in gens)
+    gens = tuple(  # passive takes no grid (an option it does not read is refused)
+        replace(g, options={**g.options, "grid": 4}) if g.kind != "passive" else g for g in gens
+    )
     small = replace(p, scenarios=p.scenarios[:3], generators=gens)
     r = run_search(small, progress=False)
     n = r.counts

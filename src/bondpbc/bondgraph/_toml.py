@@ -76,6 +76,28 @@ class _Source:
                 return self._keys[n][key]
         return self.table_line(*table) if table else None
 
+    def key_line_of(self, key: str, table: str, index: int) -> int | None:
+        """Line of ``key = ...`` in the ``index``-th ``[[table]]`` (from 0), else the
+        line of that table's header (None when there is no such table).
+
+        Examples
+        --------
+        >>> src = _Source('[[g]]\\nkind = "a"\\n[[g]]\\nkind = "b"\\nn = 2\\n', "f.toml")
+        >>> src.key_line_of("n", "g", 1), src.key_line_of("n", "g", 0), src.key_line_of("n", "g", 5)
+        (5, 1, None)
+        """
+        found = self._by_table.get((table,), [])
+        if index >= len(found):
+            return None
+        n = found[index]
+        start = self.sections[n][1]
+        end = self.sections[n + 1][1] if n + 1 < len(self.sections) else len(self.lines) + 1
+        for i in range(start + 1, end):
+            m = _KEY.match(self.lines[i - 1])
+            if m and m.group(1) == key:
+                return i
+        return start
+
     def find(self, start: int | None, *needles: str) -> int | None:
         """First line at or after ``start`` containing every needle."""
         for i in range(start or 1, len(self.lines) + 1):

@@ -209,13 +209,25 @@ class GeneratorSpec:
     --------
     >>> GeneratorSpec("skyhook", {"c_sky": [0.0, 1e4]}).option("grid", 20)
     20
+    >>> GeneratorSpec("skyhook", {"gird": 20})
+    Traceback (most recent call last):
+    ...
+    bondpbc.errors.ParameterError: generator 'skyhook': unknown option 'gird'; did you mean 'grid'?
+
+    Every option is checked here (:mod:`bondpbc.search.generator_options`): an unknown
+    key or a value the generator cannot use is refused now, not when the search runs.
     """
 
     kind: str
     options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        from bondpbc.search.generator_options import option_problems
+
         object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
+        bad = option_problems(self.kind, self.options)
+        if bad:
+            raise ParameterError(f"generator {self.kind!r}: " + "; ".join(m for _, m in bad))
 
     def option(self, key: str, default: Any) -> Any:
         """An option's value, or ``default``."""

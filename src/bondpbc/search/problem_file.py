@@ -20,6 +20,7 @@ from typing import Any, Literal
 
 from bondpbc.bondgraph._toml import _check_keys, _did_you_mean, _is_number, _Source
 from bondpbc.errors import ModelFileError
+from bondpbc.search.generator_options import option_problems
 from bondpbc.search.problem import (
     CONSTRAINT_METRICS,
     GENERATORS,
@@ -204,7 +205,14 @@ def _generators(src: _Source, items: Any) -> list[GeneratorSpec]:
                 src.find(src.table_line("generators"), "kind"),
                 "generators",
             )
-        out.append(GeneratorSpec(str(g["kind"]), {k: v for k, v in g.items() if k != "kind"}))
+        options = {k: v for k, v in g.items() if k != "kind"}
+        for key, message in option_problems(str(g["kind"]), options):
+            raise src.error(
+                f"generator {i + 1} ({g['kind']}): {message}",
+                src.key_line_of(key, "generators", i),
+                key,
+            )
+        out.append(GeneratorSpec(str(g["kind"]), options))
     return out
 
 
