@@ -44,12 +44,6 @@ def _target(
 ) -> tuple[dict[sp.Symbol, sp.Expr], sp.Matrix]:
     """``x*`` (symbolic in parameters where possible) and ``u*``."""
     _check_names(plant, spec)
-    unknown = set(spec.target) - set(plant.state_names)
-    if unknown:
-        raise DesignError(
-            f"target names {sorted(unknown)} are not states of '{plant.name}' "
-            f"(states: {list(plant.state_names)})"
-        )
     x_star: dict[sp.Symbol, sp.Expr] = {}
     for x in plant.states:
         if x.name in spec.target:
@@ -140,7 +134,7 @@ MIN_BOX = 1e-6
 def _check_names(plant: PHSystem, spec: DesignSpec) -> None:
     """Refuse design names that would silently change the design's meaning: design
     parameters that are plant names, names the law namespace defines (``<state>_star``,
-    ``<input>_star``, ``xi``, ``lc``), and box entries for unknown states."""
+    ``<input>_star``, ``xi``, ``lc``), and target or box entries for unknown states."""
     plant_names = {*plant.state_names, *plant.input_names, *plant.params}
     for k, v in spec.params.items():
         if k in plant.params:
@@ -166,6 +160,12 @@ def _check_names(plant: PHSystem, spec: DesignSpec) -> None:
                 f"'{name}' in '{plant.name}' or design.params collides with the names the "
                 "design defines (xi, xi1.., xi_star, lc, lc1..); rename it"
             )
+    unknown = set(spec.target) - set(plant.state_names)
+    if unknown:
+        raise DesignError(
+            f"target names {sorted(unknown)} are not states of '{plant.name}' "
+            f"(states: {list(plant.state_names)})"
+        )
     unknown = set(spec.box) - set(plant.state_names)
     if unknown:
         raise DesignError(

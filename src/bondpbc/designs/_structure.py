@@ -151,7 +151,13 @@ def _check_structure(Jd: sp.Matrix, Rd: sp.Matrix, ctx: _checks.Numeric) -> None
 
 def _stated_center(spec: DesignSpec, plant: PHSystem, ctx: _checks.Numeric) -> _checks.Numeric:
     """``ctx`` centred at ``x*`` when the spec states every component of it (a
-    state-dependent ``Rd`` need only be >= 0 around ``x*``), else ``ctx`` itself."""
+    state-dependent ``Rd`` need only be >= 0 around ``x*``), else ``ctx`` itself.
+
+    A target or box naming a state the plant does not have is refused here, first: it
+    would otherwise leave the checks of ``Rd`` uncentred and fail them for that reason."""
+    from bondpbc.designs._equilibrium import _check_names
+
+    _check_names(plant, spec)
     if set(spec.target) != set(plant.state_names):
         return ctx
     return ctx.with_center({x: scalar(spec.target[x.name], ctx.names) for x in plant.states})

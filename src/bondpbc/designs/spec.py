@@ -223,6 +223,24 @@ def load_spec(source: str | Any) -> DesignSpec:
     d = doc.get("design")
     if not isinstance(d, dict):
         raise err("a design spec needs a top-level [design] table", "design")
+    outside = sorted(set(doc) - {"design"})
+    if outside:  # a table or key beside [design] (a typo such as [desgin.energy]) is lost
+        key = outside[0]
+        where = next(
+            (
+                i
+                for i, t in enumerate(text.splitlines(), start=1)
+                if re.match(rf"\s*(\[+\s*{re.escape(key)}\b|{re.escape(key)}\s*=)", t)
+            ),
+            None,
+        )
+        raise ModelFileError(
+            f"{key!r} is outside [design]: every key of a design spec goes in [design] or "
+            "its sub-tables ([design.energy], [design.params], ...)",
+            str(path),
+            where,
+            key,
+        )
     unknown = set(d) - _KEYS
     if unknown:
         raise err(f"unknown keys {sorted(unknown)}; known: {sorted(_KEYS)}", sorted(unknown)[0])
@@ -306,6 +324,14 @@ def load_spec(source: str | Any) -> DesignSpec:
                 "[design.energy] must be a table (kind = 'quadratic' or 'expression')", "energy"
             )
         ekind = str(e.get("kind", "quadratic"))
+        reads = {"quadratic": ("kind", "Kp"), "expression": ("kind", "text", "linear_terms")}
+        extra = sorted(set(e) - set(reads.get(ekind, e)))
+        if extra:  # e.g. kp = 10 (for Kp) would leave the default gain 1
+            raise err(
+                f"design.energy.{extra[0]}: energy kind '{ekind}' reads only "
+                f"{', '.join(reads[ekind])}; remove it or fix its name",
+                extra[0],
+            )
         if ekind == "quadratic":
             kp = e.get("Kp", 1.0)
             energy = m.Quadratic(Kp=tuple(kp) if isinstance(kp, list) else kp)
