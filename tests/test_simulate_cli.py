@@ -79,3 +79,27 @@ def test_bad_input_is_a_typed_error_naming_it(capsys: pytest.CaptureFixture[str]
     assert main(["simulate", "mass_spring", "--input", "F", "--horizon", "1"]) == 2
     assert "--input 'F'" in capsys.readouterr().err
     assert main(["simulate", "mass_spring", "--x0", "q=abc"]) == 2
+
+
+def test_a_name_given_twice_is_refused_not_overwritten(capsys: pytest.CaptureFixture[str]) -> None:
+    for opt, a, b in (("--input", "F=1", "F=2"), ("--x0", "q=0.1", "q=0.2")):
+        args = ["simulate", "mass_spring", "--input", "F=0", opt, a, opt, b]
+        if opt == "--input":
+            args = ["simulate", "mass_spring", opt, a, opt, b]
+        assert main(args) == 2
+        err = capsys.readouterr().err
+        assert f"{opt} {a.split('=')[0]} is given twice" in err
+
+
+def test_a_plot_name_must_say_png_or_svg(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for name in ("plot.jpg", "plot"):
+        args = ["simulate", "mass_spring", "--input", "F=1", "--plot", str(tmp_path / name)]
+        assert main(args) == 2
+        assert "ending in .png or .svg" in capsys.readouterr().err
+        assert not (tmp_path / name).exists()
+    assert (
+        main(["simulate", "mass_spring", "--input", "F=1", "--plot", str(tmp_path / "p.SVG")]) == 0
+    )
+    assert (tmp_path / "p.SVG").read_text().lstrip().startswith("<?xml")

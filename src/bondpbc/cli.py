@@ -31,7 +31,7 @@ from bondpbc.cli_ph import _ph_latex as _ph_latex
 from bondpbc.cli_ph import _print_ph_text as _print_ph_text
 from bondpbc.cli_ph import _rhs_rows as _rhs_rows
 from bondpbc.cli_ph import ph_as_dict as ph_as_dict
-from bondpbc.errors import BondPBCError
+from bondpbc.errors import BondPBCError, ParameterError
 
 EXIT_ERROR = 2
 EXIT_FAILED_CERTIFICATE = 3
@@ -120,6 +120,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         result_json,
     )
 
+    suffix = args.plot.rsplit(".", 1)[-1].lower() if args.plot else ""
+    if args.plot and (suffix not in ("png", "svg") or "." not in args.plot):
+        raise ParameterError(
+            f"--plot {args.plot!r}: give a file name ending in .png or .svg (the formats "
+            "the plot is written in)"
+        )
     system = load_system(args.model)
     inputs = {k: parse_signal(k, v) for k, v in parse_pairs(args.input, "--input").items()}
     x0 = parse_numbers(args.x0, "--x0")
@@ -131,7 +137,6 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         from bondpbc.report.output import atomic_write
 
         buf = io.BytesIO()
-        suffix = args.plot.rsplit(".", 1)[-1].lower()
         result.plot().savefig(buf, format="svg" if suffix == "svg" else "png", dpi=100)
         atomic_write(args.plot, buf.getvalue())
     if args.csv:

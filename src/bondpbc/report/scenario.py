@@ -116,12 +116,21 @@ def parse_pairs(items: Sequence[str], what: str) -> dict[str, str]:
     --------
     >>> parse_pairs(["vin=bump:0.05,1,2"], "--input")
     {'vin': 'bump:0.05,1,2'}
+    >>> parse_pairs(["vin=1", "vin=2"], "--input")
+    Traceback (most recent call last):
+    ...
+    bondpbc.errors.ParameterError: --input vin is given twice ('1' and '2'); give it once
     """
     out: dict[str, str] = {}
     for it in items:
         k, eq, v = it.partition("=")
         if not eq or not k.strip():
             raise ParameterError(f"{what} {it!r}: write NAME=VALUE")
+        if k.strip() in out:  # the later one would silently win
+            raise ParameterError(
+                f"{what} {k.strip()} is given twice ({out[k.strip()]!r} and {v.strip()!r}); "
+                "give it once"
+            )
         out[k.strip()] = v.strip()
     return out
 
