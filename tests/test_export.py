@@ -38,7 +38,7 @@ import sympy as sp
 from bondpbc.bondgraph.library import list_models
 from bondpbc.cli import main
 from bondpbc.designs import design, load_spec
-from bondpbc.errors import BondPBCError, DesignError
+from bondpbc.errors import BondPBCError, DesignError, OutputError
 from bondpbc.export import export, law_of, to_c
 from bondpbc.export.tables import collect_primitives, print_c, print_numpy
 from bondpbc.expr import as_sympy
@@ -406,3 +406,11 @@ def test_laws_with_min_max_and_special_functions(tmp_path: Path) -> None:
         fn((ctypes.c_double * 2)(*x), us)
         got[i] = us[:]
     np.testing.assert_allclose(got, ref, rtol=1e-13, atol=1e-14)
+
+
+def test_an_out_folder_that_cannot_be_made_is_an_output_error(tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    with pytest.raises(OutputError, match=r"cannot create the folder .*choose another --out"):
+        export("coupled_masses_thesis", blocker / "sub", "c")  # a file where a folder must be
+    assert blocker.read_text() == "x"

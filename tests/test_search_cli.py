@@ -133,3 +133,12 @@ def test_thesis_and_edits_specs_load_with_the_candidates_values(tmp_path: Path) 
     spec = load_spec(write_spec(ed, p, tmp_path / "e.toml"))
     assert spec.method.edits == (Couple("1_rel", "0_s", "a1"),)
     assert dict(spec.params) == {"a1": 0.004, "Kp": 50.0}
+
+
+@pytest.mark.parametrize("n", ["0", "-1"])
+def test_workers_below_one_are_refused_before_any_work(
+    n: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """dask waited ~60 s for workers that never came, then raised a bare TimeoutError."""
+    assert main(["search", "quarter_car_comfort", "--workers", n]) == 2
+    assert f"workers = {n}; give a number >= 1" in capsys.readouterr().err

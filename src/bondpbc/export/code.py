@@ -248,7 +248,7 @@ def export(spec: Any, out_dir: str | Path, lang: str = "c") -> tuple[Path, ...]:
     Raises
     ------
     OutputError
-        Unknown ``lang`` or an ``out_dir`` that is a file.
+        Unknown ``lang``, an ``out_dir`` that is a file or that cannot be created.
 
     Examples
     --------
@@ -265,7 +265,12 @@ def export(spec: Any, out_dir: str | Path, lang: str = "c") -> tuple[Path, ...]:
     if out.exists() and not out.is_dir():
         raise OutputError(f"'{out}' exists and is not a folder; choose another --out")
     law = law_of(spec)
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(
+            f"cannot create the folder '{out}' ({exc.strerror or exc}); choose another --out"
+        ) from None
     written = []
     if lang == "c":
         h, c = to_c(law)

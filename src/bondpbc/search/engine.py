@@ -46,6 +46,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from bondpbc.errors import ParameterError
 from bondpbc.search.evaluate import Evaluator
 from bondpbc.search.families import (
     StateFeedbackFamily,
@@ -233,6 +234,10 @@ def run_search(
         from bondpbc.search.traction import run_traction
 
         return run_traction(prob)
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
+        raise ParameterError(f"workers = {workers!r}; give a whole number >= 1 (or None)")
+    if workers is not None and workers < 1:  # dask would wait for workers that never come
+        raise ParameterError(f"workers = {workers}; give a number >= 1, or none for no cluster")
     t0 = time.perf_counter()
     ev = Evaluator.for_plant(prob.plant, prob.scenarios, prob.dt, _saturation(prob))
     client = None
