@@ -98,6 +98,14 @@ class Bump:
     speed: float
     duration: float
 
+    def __post_init__(self) -> None:
+        from bondpbc.search.problem_checks import check_fields
+
+        fields = [("group", "name"), ("height", "positive"), ("length", "positive")]
+        check_fields(
+            "bump scenario", self, [*fields, ("speed", "positive"), ("duration", "positive")]
+        )
+
     @property
     def label(self) -> str:
         """A short human label."""
@@ -120,6 +128,13 @@ class Road:
     length: float
     seed: int
     tail: float
+
+    def __post_init__(self) -> None:
+        from bondpbc.search.problem_checks import check_choice, check_fields
+
+        check_choice("iso8608 scenario", "road_class", self.road_class, tuple("ABCDEFGH"))
+        fields = [("group", "name"), ("speed", "positive"), ("length", "positive")]
+        check_fields("iso8608 scenario", self, [*fields, ("seed", "seed"), ("tail", "nonnegative")])
 
     @property
     def label(self) -> str:
@@ -149,6 +164,12 @@ class FrictionDraws:
     spread: float
     seed: int
 
+    def __post_init__(self) -> None:
+        from bondpbc.search.problem_checks import check_fields
+
+        fields = [("group", "name"), ("draws", "count"), ("spread", "fraction"), ("seed", "seed")]
+        check_fields("friction_draws scenario", self, fields)
+
     @property
     def label(self) -> str:
         """A short human label."""
@@ -172,6 +193,13 @@ class Objective:
     over: tuple[str, ...] = ()
     aggregate: Literal["mean", "max"] = "mean"
 
+    def __post_init__(self) -> None:
+        from bondpbc.search.problem_checks import check_choice, check_over
+
+        check_choice("objective", "metric", self.metric, (*METRICS, *TRACTION_METRICS))
+        check_choice(f"objective {self.metric!r}", "aggregate", self.aggregate, ("mean", "max"))
+        object.__setattr__(self, "over", check_over(f"objective {self.metric!r}", self.over))
+
     @property
     def label(self) -> str:
         """A short human label."""
@@ -193,6 +221,15 @@ class Constraint:
     bound: Literal["max", "min"]
     limit: float
     over: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        from bondpbc.search.problem_checks import check_choice, check_fields, check_over
+
+        what = f"constraint {self.metric!r}"
+        check_choice("constraint", "metric", self.metric, CONSTRAINT_METRICS)
+        check_choice(what, "bound", self.bound, ("max", "min"))
+        check_fields(what, self, [("limit", "finite")])
+        object.__setattr__(self, "over", check_over(what, self.over))
 
     def holds(self, value: float) -> bool:
         """Whether ``value`` respects the limit (NaN never does)."""
@@ -225,6 +262,10 @@ class GeneratorSpec:
         from bondpbc.search.generator_options import option_problems
 
         object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
+        if self.kind not in GENERATORS:
+            from bondpbc.search.problem_checks import check_choice
+
+            check_choice("generator", "kind", self.kind, GENERATORS)
         bad = option_problems(self.kind, self.options)
         if bad:
             raise ParameterError(f"generator {self.kind!r}: " + "; ".join(m for _, m in bad))
@@ -291,8 +332,13 @@ scenario or change its 'over'
     source: str = ""
 
     def __post_init__(self) -> None:
+        from bondpbc.search.problem_checks import check_problem
+
         for k in ("scenarios", "objectives", "constraints", "generators"):
             object.__setattr__(self, k, tuple(getattr(self, k)))
+        if isinstance(self.plant, Path):
+            object.__setattr__(self, "plant", str(self.plant))
+        check_problem(self)
         known = self.groups
         for kind, items in (("objective", self.objectives), ("constraint", self.constraints)):
             for item in items:

@@ -14,6 +14,7 @@ Examples
 from __future__ import annotations
 
 import math
+import re
 import tomllib
 from pathlib import Path
 from typing import Any, Literal
@@ -35,6 +36,7 @@ from bondpbc.search.problem import (
     Road,
     Scenario,
 )
+from bondpbc.search.problem_checks import FieldError
 
 __all__ = ["read_problem"]
 
@@ -107,19 +109,34 @@ def _scenarios(src: _Source, items: Any) -> list[Scenario]:
             if cls not in tuple("ABCDEFGH"):
                 raise src.error(f"scenario {i + 1}: class = {cls!r}; use A..H", line, "class")
             seeds = s.get("seeds", 8)
-            seed_list = list(range(1, seeds + 1)) if isinstance(seeds, int) else seeds
-            if not isinstance(seed_list, list) or not all(isinstance(x, int) for x in seed_list):
-                raise src.error("seeds must be a count or a list of integers", line, "seeds")
+            count = isinstance(seeds, int) and not isinstance(seeds, bool)
+            seed_list = list(range(1, seeds + 1)) if count else seeds
+            ok = isinstance(seed_list, list) and all(
+                isinstance(x, int) and not isinstance(x, bool) for x in seed_list
+            )
+            if not ok or not seed_list:  # 0 or [] would leave the group without a road
+                raise src.error(
+                    f"scenario {i + 1}: seeds = {seeds!r}; give a count >= 1 or a non-empty "
+                    "list of integer seeds",
+                    src.key_line_of("seeds", "scenarios", i),
+                    "seeds",
+                )
             v = _num(src, s.get("speed", 20.0), "speed", where)
             length = _num(src, s.get("length", 200.0), "length", where)
             tail = _num(src, s.get("tail", 1.0), "tail", where)
-            out += [Road(group, str(cls), v, length, int(sd), tail) for sd in seed_list]
+            try:
+                out += [Road(group, str(cls), v, length, sd, tail) for sd in seed_list]
+            except FieldError as exc:
+                at = src.key_line_of("seeds" if exc.key == "seed" else exc.key, "scenarios", i)
+                raise src.error(f"scenario {i + 1}: {exc}", at, exc.key) from None
         elif kind == "friction_draws":
             _check_keys(src, s, ("kind", "group", "draws", "spread", "seed"), where)
             spread = _num(src, s.get("spread", 0.3), "spread", where)
-            out.append(
-                FrictionDraws(group, int(s.get("draws", 200)), spread, int(s.get("seed", 0)))
-            )
+            try:
+                out.append(FrictionDraws(group, s.get("draws", 200), spread, s.get("seed", 0)))
+            except FieldError as exc:
+                at = src.key_line_of(exc.key, "scenarios", i)
+                raise src.error(f"scenario {i + 1}: {exc}", at, exc.key) from None
         else:
             kinds = ["bump", "iso8608", "friction_draws"]
             raise src.error(
@@ -235,7 +252,9 @@ def read_problem(source: str | Path) -> DesignProblem:
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ModelFileError(f"not valid TOML: {exc}", str(path)) from exc
+        at = re.search(r"\(at line (\d+)", str(exc))
+        line = int(at.group(1)) if at else None
+        raise ModelFileError(f"not valid TOML: {exc}", str(path), line) from exc
     head = doc.get("problem")
     if not isinstance(head, dict):
         raise src.error("a design problem needs a top-level [problem] table", None, "problem")
@@ -256,6 +275,22 @@ def read_problem(source: str | Path) -> DesignProblem:
             src.key_line("parameter_set", "problem"),
             "parameter_set",
         )
+    try:
+        return _problem(src, path, head, doc, plant, scen, groups, pset)
+    except FieldError as exc:  # a value only the problem's own checks refuse
+        raise src.error(str(exc), src.key_line(exc.key, "problem"), exc.key) from None
+
+
+def _problem(
+    src: _Source,
+    path: Path,
+    head: dict[str, Any],
+    doc: dict[str, Any],
+    plant: str,
+    scen: list[Scenario],
+    groups: tuple[str, ...],
+    pset: str,
+) -> DesignProblem:
     return DesignProblem(
         name=str(head.get("name", path.stem)),
         plant=plant,
@@ -264,9 +299,9 @@ def read_problem(source: str | Path) -> DesignProblem:
         constraints=tuple(_constraints(src, doc.get("constraints"), groups)),
         generators=tuple(_generators(src, doc.get("generators"))),
         dt=_num(src, head.get("dt", 0.0025), "dt", ("problem",)),
-        seed=int(head.get("seed", 0)),
+        seed=head.get("seed", 0),
         parameter_set=pset,
-        top=int(head.get("top", 5)),
+        top=head.get("top", 5),
         description=str(head.get("description", "")),
         source=str(path),
     )
