@@ -103,3 +103,34 @@ def test_a_plot_name_must_say_png_or_svg(
         main(["simulate", "mass_spring", "--input", "F=1", "--plot", str(tmp_path / "p.SVG")]) == 0
     )
     assert (tmp_path / "p.SVG").read_text().lstrip().startswith("<?xml")
+
+
+def test_an_implausible_run_is_flagged_where_it_is_shown(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    """The thesis law on a 0.1 m bump at 20 m/s: values recomputed from the JSON arrays."""
+    args = ["simulate", "quarter_car_thesis", "--input", "vin=bump:0.1,1,20", "--horizon", "3"]
+    assert main([*args, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    flags = {f["name"]: f for f in doc["plausibility"]["flags"]}
+    peak_vc = max(abs(v) for v in doc["inputs"]["Vc"])
+    assert flags["actuator velocity"]["value"] == pytest.approx(peak_vc, rel=1e-12)
+    assert flags["actuator velocity"]["ok"] is False and peak_vc > 1.0
+    assert doc["plausibility"]["plausible"] is False
+    assert main(args) == 0
+    text = capsys.readouterr().out
+    assert f"peak |Vc| {peak_vc:.4g} m/s EXCEEDS 1 -> IMPLAUSIBLE" in text
+    # the same run under a stated limit above its peak: that flag turns ok
+    assert main([*args, "--limit", f"actuator_velocity={2 * peak_vc}"]) == 0
+    assert f"peak |Vc| {peak_vc:.4g} m/s within {2 * peak_vc:g} -> ok" in capsys.readouterr().out
+    assert main([*args, "--csv"]) == 0
+    assert "implausible: actuator velocity" in capsys.readouterr().err
+
+
+def test_a_model_without_the_checked_quantities_shows_no_plausibility(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    assert main(["simulate", "mass_spring", "--input", "F=1", "--horizon", "1"]) == 0
+    assert "plausibility" not in capsys.readouterr().out
+    assert main(["simulate", "mass_spring", "--input", "F=1", "--limit", "speed=1"]) == 2
+    assert "--limit speed: use actuator_velocity" in capsys.readouterr().err

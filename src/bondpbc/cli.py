@@ -115,7 +115,10 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         parse_limits,
         parse_numbers,
         parse_pairs,
+        parse_plausibility_limits,
         parse_signal,
+        plausibility_lines,
+        plausibility_of,
         result_csv,
         result_json,
     )
@@ -130,7 +133,9 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     inputs = {k: parse_signal(k, v) for k, v in parse_pairs(args.input, "--input").items()}
     x0 = parse_numbers(args.x0, "--x0")
     sat = parse_limits(args.saturation)
+    limits = parse_plausibility_limits(args.limit)
     result = Scenario(system, inputs, args.horizon, x0, sat, args.samples).run()
+    check = plausibility_of(system, result, limits)
     if args.plot:
         import io
 
@@ -141,12 +146,16 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         atomic_write(args.plot, buf.getvalue())
     if args.csv:
         print(result_csv(result), end="")
+        for f in check.problems():  # beside the data, where a reader of the CSV sees it
+            print(f"bondpbc simulate: implausible: {f.name}: {f.detail}", file=sys.stderr)
     elif args.json:
-        print(result_json(result))
+        print(result_json(result, {"plausibility": check.as_dict()}))
     else:
         print(f"{system.name if hasattr(system, 'name') else args.model}: {result.status.reason}")
         for n in (*result.state_names, *result.input_names):
             print(f"  peak |{n}| = {result.peak(n, refine=False):.6g}")
+        for line in plausibility_lines(check, limits):
+            print(line)
     return 0 if result.status.success else EXIT_ERROR
 
 
@@ -245,6 +254,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=1001, help="output samples (default 1001)")
     p.add_argument("--x0", action="append", default=[], help="STATE=VALUE (repeatable)")
     p.add_argument("--saturation", action="append", default=[], help="INPUT=LO,HI actuator limits")
+    p.add_argument(
+        "--limit",
+        action="append",
+        default=[],
+        help="NAME=VALUE stated limit of the plausibility check: actuator_velocity [m/s] (1), "
+        "actuator_stroke [m] (0.1), actuator_power [W] (5000) (repeatable)",
+    )
     out = p.add_mutually_exclusive_group()
     out.add_argument("--csv", action="store_true", help="print t, states, inputs as CSV")
     out.add_argument("--json", action="store_true", help="print the result as JSON")

@@ -286,3 +286,74 @@ def result_json(result: SimResult, extra: Mapping[str, Any] | None = None) -> st
         **dict(extra or {}),
     }
     return json.dumps(doc)
+
+
+#: ``--limit`` names -> :class:`bondpbc.sim.plausibility.Limits` fields
+LIMIT_NAMES = ("actuator_velocity", "actuator_stroke", "actuator_power")
+
+
+def parse_plausibility_limits(items: Sequence[str]) -> Any:
+    """``["actuator_velocity=0.5"]`` -> :class:`bondpbc.sim.plausibility.Limits` with
+    that field changed (each limit a number > 0).
+
+    Examples
+    --------
+    >>> parse_plausibility_limits(["actuator_velocity=0.5"]).actuator_velocity
+    0.5
+    >>> parse_plausibility_limits(["speed=2"])
+    Traceback (most recent call last):
+    ...
+    bondpbc.errors.ParameterError: --limit speed: use actuator_velocity, actuator_stroke or \
+actuator_power
+    """
+    from bondpbc.sim.plausibility import Limits
+
+    given = parse_numbers(items, "--limit")
+    for k, v in given.items():
+        if k not in LIMIT_NAMES:
+            raise ParameterError(
+                f"--limit {k}: use {', '.join(LIMIT_NAMES[:-1])} or {LIMIT_NAMES[-1]}"
+            )
+        if not v > 0:
+            raise ParameterError(f"--limit {k} = {v:g}: give a number > 0")
+    return Limits(**given)
+
+
+def plausibility_of(system: Any, result: SimResult, limits: Any) -> Any:
+    """:func:`bondpbc.sim.plausibility.check_plausibility` of ``result``, ``system`` a
+    closed loop or a plain model (its own parameters).
+
+    Examples
+    --------
+    >>> from bondpbc.sim.plausibility import Limits
+    >>> r = Scenario(load_system("mass_spring"), {"F": Constant(1.0)}, 1.0, samples=3).run()
+    >>> [f.ok for f in plausibility_of(load_system("mass_spring"), r, Limits()).flags]
+    [None, None, None]
+    """
+    from types import SimpleNamespace
+
+    from bondpbc.sim.plausibility import check_plausibility
+
+    loop = system if hasattr(system, "plant") else SimpleNamespace(plant=system, params={})
+    return check_plausibility(result, loop, limits)
+
+
+def plausibility_lines(check: Any, limits: Any) -> list[str]:
+    """The applicable flags of ``check`` as text lines (none when no check applies).
+
+    Examples
+    --------
+    >>> from bondpbc.sim.plausibility import Flag, Limits, Plausibility
+    >>> bad = Flag("actuator velocity", "m/s", 3.0, 1.0, False, "peak |Vc| 3 m/s EXCEEDS 1")
+    >>> print("\\n".join(plausibility_lines(Plausibility((bad,)), Limits())))
+    plausibility (stated limits --limit: actuator 1 m/s, stroke 0.1 m, power 5000 W):
+      actuator velocity: peak |Vc| 3 m/s EXCEEDS 1 -> IMPLAUSIBLE
+    """
+    shown = [f for f in check.flags if f.ok is not None]
+    if not shown:
+        return []
+    head = (
+        f"plausibility (stated limits --limit: actuator {limits.actuator_velocity:g} m/s, "
+        f"stroke {limits.actuator_stroke:g} m, power {limits.actuator_power:g} W):"
+    )
+    return [head] + [f"  {f.name}: {f.detail} -> {'ok' if f.ok else 'IMPLAUSIBLE'}" for f in shown]
