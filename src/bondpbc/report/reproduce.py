@@ -208,6 +208,7 @@ def _compute_all(
             # the engine needs no compiled code, nothing built here and nothing of what
             # this process imports next: its workers fork now, a core busy from here on
             labels = submit_designs(pool, [*bundled_specs(), *ENGINE_SPECS], design_timeout)
+            pool.poll()  # cvxpy is imported now: a design waiting for it starts on a free core
             from bondpbc.report import compute
 
             problems = compute.SEARCH_PROBLEMS if search is None else search
