@@ -69,8 +69,8 @@ def test_empty_cache_queues_every_group(tmp_path: Path, monkeypatch: pytest.Monk
             super().__init__(1)
             self.seen: list[str] = []
 
-        def submit(self, task, first=False):  # type: ignore[no-untyped-def]
-            self.seen.append(task.name)  # recorded, not run
+        def submit_all(self, tasks, first=False):  # type: ignore[no-untyped-def]
+            self.seen.extend(t.name for t in tasks)  # recorded, not run
 
     pool = Recorder()
     got = schedule.submit_compilations(pool)
