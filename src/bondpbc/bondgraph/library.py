@@ -156,7 +156,19 @@ def resolve(name_or_path: str | os.PathLike[str]) -> Path:
     --------
     >>> resolve("quarter_car") == model_path("quarter_car")
     True
+    >>> resolve(5)
+    Traceback (most recent call last):
+    ...
+    bondpbc.errors.ModelFileError: a model, spec or problem is named by a path or a bundled \
+name (text); got int 5
     """
+    if not isinstance(name_or_path, str | os.PathLike) or isinstance(name_or_path, bytes):
+        shown = repr(name_or_path)
+        shown = shown if len(shown) <= 60 else shown[:57] + "..."
+        raise ModelFileError(
+            "a model, spec or problem is named by a path or a bundled name (text); got "
+            f"{type(name_or_path).__name__} {shown}"
+        )
     path = Path(name_or_path)
     if path.is_file():
         return path

@@ -234,6 +234,13 @@ def run_search(
         from bondpbc.search.traction import run_traction
 
         return run_traction(prob)
+    if scheduler is not None and not (
+        isinstance(scheduler, str) or hasattr(scheduler, "scheduler_address")
+    ):
+        raise ParameterError(
+            f"scheduler = {scheduler!r}; give a dask scheduler address such as "
+            "'tcp://host:8786' (or a dask cluster)"
+        )
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
         raise ParameterError(f"workers = {workers!r}; give a whole number >= 1 (or None)")
     if workers is not None and workers < 1:  # dask would wait for workers that never come
