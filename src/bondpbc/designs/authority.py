@@ -31,6 +31,24 @@ def _point(states: tuple[sp.Symbol, ...], p: np.ndarray) -> str:
     return "{" + ", ".join(f"{x.name}: {v:.6g}" for x, v in zip(states, p, strict=True)) + "}"
 
 
+def _finite_everywhere(exprs: list[sp.Expr], states: tuple[sp.Symbol, ...], pts: Any) -> bool:
+    """Whether every expression is a finite real number at every point (False also when
+    they cannot be evaluated so: the caller then evaluates them with ``lambdify``)."""
+    from bondpbc.designs.numeval import evaluate
+
+    if not exprs:
+        return True
+    if set().union(*[e.free_symbols for e in exprs]) - set(states):
+        return False
+    try:
+        got = evaluate(exprs, states, pts)
+    except (ArithmeticError, TypeError, ValueError, NameError):
+        return False
+    return all(
+        np.isrealobj(v) and bool(np.all(np.isfinite(np.asarray(v, dtype=float)))) for v in got
+    )
+
+
 def authority_check(plant: PHSystem, law: Mapping[str, sp.Expr], ctx: Any) -> Check:
     """``rank g_c = m_c`` and a finite law at ``x*`` and on the sample box.
 
@@ -69,12 +87,14 @@ def authority_check(plant: PHSystem, law: Mapping[str, sp.Expr], ctx: Any) -> Ch
     if not controls:
         return Check("control authority", True, "no control inputs")
     gc = sp.Matrix.hstack(*[sp.Matrix(plant.g[:, i]) for i in controls])
-    exprs = [ctx.numeric(e) for e in gc] + [
-        ctx.numeric(law[plant.inputs[i].name]) for i in controls if plant.inputs[i].name in law
-    ]
-    f = sp.lambdify(states, exprs, "numpy")
+    laws = [ctx.numeric(law[plant.inputs[i].name]) for i in controls if plant.inputs[i].name in law]
     m = len(controls)
     ones = np.ones(len(pts))
+    # the law is only tested for finiteness: evaluated without lambdify's printing, and
+    # printed (lambdify, as g_c) only when a value is not finite, for the detail's numbers
+    finite = _finite_everywhere(laws, states, pts)
+    exprs = [ctx.numeric(e) for e in gc] + ([] if finite else laws)
+    f = sp.lambdify(states, exprs, "numpy")
     with np.errstate(all="ignore"):
         values = [np.asarray(v, dtype=float) * ones for v in f(*pts.T)]
     G = np.stack(values[: gc.rows * m], axis=-1).reshape(len(pts), gc.rows, m)

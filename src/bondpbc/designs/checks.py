@@ -145,15 +145,7 @@ def _residual_check(
         i for i, f in frozen.items() if f != 0 and not _cancels_unless_clear(exprs[i], f, ctx)
     ]
     maxima = dict(zip(nonzero, ctx.max_abs_many([exprs[i] for i in nonzero]), strict=True))
-    refs = dict(
-        zip(
-            nonzero,
-            ctx.max_abs_many([tidy(size[i], ctx.states) for i in nonzero])
-            if size
-            else [1.0] * len(nonzero),
-            strict=True,
-        )
-    )
+    verdicts = _held(maxima, size, ctx) if size else {i: m <= _REL for i, m in maxima.items()}
     parts, data, ok = [], [], True
     for i, e in enumerate(exprs):
         if i not in maxima:
@@ -161,7 +153,7 @@ def _residual_check(
             data.append({"row": i + 1, "residual": "0", "max_abs": 0.0})
             continue
         m = maxima[i]
-        held = bool(m <= _REL * max(1.0, refs[i]))
+        held = bool(verdicts[i])
         ok = ok and held
         text = str(e)  # printed once: a large residual prints slowly
         parts.append(f"{label} {i + 1}: {text} (sampled max |.| = {m:.3e} on the box)")
@@ -169,6 +161,38 @@ def _residual_check(
     box = ", ".join(f"{x}: [{a:.4g}, {b:.4g}]" for x, (a, b) in ctx.box.items())
     pts = f" ({_SAMPLES + 1} points, seed 0)" if maxima else ""
     return Check(name, ok, "; ".join(parts) + f"; box {box}{pts}", data)
+
+
+#: a row's verdict is taken from the rough size of its terms
+#: (:meth:`Numeric.rough_max_abs_many`) when its residual is this factor clear of the
+#: threshold that size gives; nearer, the size is tidied and sampled exactly
+_MARGIN = 10.0
+
+
+def _held(maxima: Mapping[int, float], size: Sequence[sp.Expr], ctx: Numeric) -> dict[int, bool]:
+    """Per sampled row ``i``: ``maxima[i] <= 1e-9 max(1, ref_i)`` with ``ref_i`` the sampled
+    max of ``|size[i]|`` tidied (the check's rule).
+
+    The tidy form and the rough one (the row as it stands, the parameters as numbers) are
+    the same function, so their sampled maxima agree up to round-off; where the residual
+    is a factor :data:`_MARGIN` clear of the rough threshold on either side, the exact
+    threshold gives the same verdict (unless round-off alone moved the size tenfold) and
+    the tidy form is not built.  Rows nearer the threshold, or whose rough size is not a
+    finite number (a division by zero that ``tidy`` cancels), take the exact route."""
+    rough = dict(zip(maxima, ctx.rough_max_abs_many([size[i] for i in maxima]), strict=True))
+    out: dict[int, bool] = {}
+    for i, m in maxima.items():
+        lim = _REL * max(1.0, rough[i])
+        if np.isfinite(lim) and np.isfinite(m):
+            if m * _MARGIN <= lim:
+                out[i] = True
+            elif m > _MARGIN * lim:
+                out[i] = False
+    near = [i for i in maxima if i not in out]
+    exact = ctx.max_abs_many([tidy(size[i], ctx.states) for i in near])
+    for i, ref in zip(near, exact, strict=True):
+        out[i] = bool(maxima[i] <= _REL * max(1.0, ref))
+    return out
 
 
 def _jacobian_at_star(exprs: sp.Matrix, ctx: Numeric) -> np.ndarray:

@@ -37,7 +37,17 @@ def gradient(expr: sp.Expr, states: Sequence[sp.Symbol]) -> sp.Matrix:
     >>> gradient(sym("x") ** 2, (sym("x"),))
     Matrix([[2*x]])
     """
-    return sp.Matrix([sp.diff(as_sympy(expr), x) for x in states])
+    e, xs = as_sympy(expr), tuple(states)
+    hit = _GRADIENTS.get((e, xs))
+    if hit is None:  # a design asks for dH, dHa, dxi in several steps: derived once
+        if len(_GRADIENTS) >= 512:
+            _GRADIENTS.clear()
+        hit = _GRADIENTS[(e, xs)] = sp.ImmutableMatrix([sp.diff(e, x) for x in xs])
+    return sp.Matrix(hit)
+
+
+#: (expression, states) -> its gradient (bounded, cleared when full)
+_GRADIENTS: dict[tuple[sp.Expr, tuple[sp.Symbol, ...]], sp.ImmutableMatrix] = {}
 
 
 def matching_rows(

@@ -32,6 +32,11 @@ _SAMPLES = 256
 
 __all__ = ["Numeric"]
 
+#: the key of the parameters' Float map in ``Numeric._memo`` (no expression equals it)
+_FLOATS = object()
+#: at most this many expressions remembered per context
+_MEMO_SIZE = 4096
+
 
 @dataclass(frozen=True)
 class Numeric:
@@ -59,6 +64,11 @@ class Numeric:
     half: Mapping[str, float] = field(default_factory=dict)
     center: Mapping[sp.Symbol, float] = field(default_factory=dict)
     nmap: Mapping[sp.Expr, sp.Expr] = field(default_factory=dict)
+    #: ``numeric`` of each expression asked for, and the parameters as sympy Floats: a
+    #: copy (``replace``, ``with_center``) starts them afresh, as its values may differ
+    _memo: dict[Any, Any] = field(
+        default_factory=dict, init=False, repr=False, compare=False, hash=False
+    )
 
     @classmethod
     def for_design(cls, plant: PHSystem, spec: Any) -> Numeric:
@@ -91,9 +101,18 @@ class Numeric:
     def numeric(self, expr: Any) -> Any:
         """Parameters and numeric primitives substituted."""
         e = as_sympy(expr)
-        if self.nmap:
-            e = replace_integrals(e, self.nmap)
-        return e.xreplace({k: sp.Float(v) for k, v in self.param_values.items()})
+        memo = self._memo
+        hit = memo.get(e)
+        if hit is not None:  # the same expression asked again (checks share rows)
+            return hit
+        floats = memo.get(_FLOATS)
+        if floats is None:
+            floats = memo[_FLOATS] = {k: sp.Float(v) for k, v in self.param_values.items()}
+        out = replace_integrals(e, self.nmap) if self.nmap else e
+        out = out.xreplace(floats)
+        if len(memo) < _MEMO_SIZE:
+            memo[e] = out
+        return out
 
     def value(self, expr: Any, partial: bool = False) -> Any:
         """A float (or, with ``partial``, the expression with parameters substituted)."""
@@ -170,6 +189,49 @@ class Numeric:
         vals = evaluate(list(M), self.states, pts)
         cols = np.array([np.asarray(v, dtype=float) * np.ones(len(pts)) for v in vals])
         return [cols[:, k].reshape(M.shape) for k in range(len(pts))]
+
+    def rough_max_abs_many(self, exprs: Sequence[sp.Expr]) -> list[float]:
+        """Max ``|e|`` over the sample box for each expression as it stands: the parameters
+        are numbers beside the points, nothing is substituted or expanded (no sympy tree
+        is built), so the values may differ from :meth:`max_abs_many` by round-off (or
+        more, where an unexpanded form cancels or divides by zero); ``nan`` where an
+        expression does not evaluate to finite real numbers.  For decisions taken with a
+        margin, the exact route behind them.
+
+        Examples
+        --------
+        >>> x, k = sym("x"), sym("k")
+        >>> ctx = Numeric((x,), {"x": x, "k": k}, {k: 2.0}, {"x": 1.0})
+        >>> ctx.rough_max_abs_many([k * x, x / k]) == ctx.max_abs_many([k * x, x / k])
+        True
+        """
+        from bondpbc.designs.numeval import evaluate
+
+        if not exprs:
+            return []
+        params = tuple(self.param_values)
+        cols = (*self.states, *params)
+        es = [as_sympy(e) for e in exprs]
+        es = [replace_integrals(e, self.nmap) for e in es] if self.nmap else es
+        pts = self.samples()
+        out = [float("nan")] * len(es)
+        known = set(cols)
+        ok = [i for i, e in enumerate(es) if not (e.free_symbols - known or e.has(sp.Integral))]
+        if not ok:
+            return out
+        vals = np.array([float(self.param_values[k]) for k in params])
+        full = np.hstack([pts, np.broadcast_to(vals, (len(pts), len(params)))])
+        try:
+            got = evaluate([es[i] for i in ok], cols, full)
+        except (ArithmeticError, TypeError, ValueError, NameError):
+            return out
+        for i, v in zip(ok, got, strict=True):
+            if np.iscomplexobj(v):
+                continue
+            arr = np.abs(np.asarray(v, dtype=float) * np.ones(len(pts)))
+            if np.all(np.isfinite(arr)):
+                out[i] = float(np.max(arr))
+        return out
 
     def max_abs(self, expr: sp.Expr) -> float:
         """Max ``|expr|`` over the sample box."""

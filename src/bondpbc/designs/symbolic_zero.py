@@ -133,22 +133,39 @@ def _cancels_unless_clear(e: sp.Expr, frozen: sp.Expr, ctx: Numeric) -> bool:
     """:func:`_cancels`, skipped (False) when ``e`` is clearly nonzero at one box point:
     its value there exceeds :data:`_CLEARLY_NONZERO` times the sum of the magnitudes of
     its terms, so no identity can hide behind round-off and ``cancel`` could only say
-    "not zero".  One forward evaluation (:mod:`bondpbc.designs.jet`), no ``lambdify``."""
-    from bondpbc.designs.jet import JetUnsupported, value_and_jacobian
-
+    "not zero".  The terms are evaluated as they stand, the parameters given as numbers
+    beside the point (:func:`bondpbc.designs.numeval.evaluate`: no substituted copy of
+    the expression is built); only the decision to try ``cancel`` depends on them."""
     if not _may_cancel(frozen):
         return False
-    # the terms substituted each on its own (a substituted sum would merge like terms,
-    # hiding their magnitudes) but in one call, as the arguments of a Tuple
-    terms = ctx.numeric(sp.Tuple(*sp.Add.make_args(e))).args
-    point = ctx.samples(1)[1]
-    try:
-        vals = value_and_jacobian(list(terms), ctx.states, point)[0]
-    except (JetUnsupported, ArithmeticError, TypeError, ValueError):  # then cancel, as without it
-        return bool(sp.cancel(frozen) == 0)
-    if abs(float(np.sum(vals))) > _CLEARLY_NONZERO * float(np.sum(np.abs(vals))):
+    vals = _term_values(e, ctx)
+    if vals is not None and abs(complex(np.sum(vals))) > _CLEARLY_NONZERO * float(
+        np.sum(np.abs(vals))
+    ):
         return False
     return bool(sp.cancel(frozen) == 0)
+
+
+def _term_values(e: sp.Expr, ctx: Numeric) -> np.ndarray | None:
+    """The values of the terms of ``e`` (each on its own: a substituted sum would merge
+    like terms, hiding their magnitudes) at the first box point after ``x*``, or None
+    when they do not evaluate to finite numbers there."""
+    from bondpbc.designs.invariants import replace_integrals
+    from bondpbc.designs.numeval import evaluate
+
+    terms = sp.Add.make_args(replace_integrals(e, ctx.nmap) if ctx.nmap else e)
+    params = tuple(ctx.param_values)
+    if set().union(*[t.free_symbols for t in terms]) - {*ctx.states, *params} or any(
+        t.has(sp.Integral) for t in terms
+    ):
+        return None  # a symbol with no value or an integral left: cancel decides
+    point = np.concatenate([ctx.samples(1)[1], [float(ctx.param_values[k]) for k in params]])
+    try:
+        got = evaluate(list(terms), (*ctx.states, *params), point[None, :])
+        vals = np.array([complex(np.ravel(v)[0]) for v in got])
+    except (ArithmeticError, TypeError, ValueError, NameError):  # then cancel, as without it
+        return None
+    return vals if np.all(np.isfinite(vals)) else None
 
 
 #: a residual whose sampled max exceeds this times the sum of the magnitudes of its terms
