@@ -62,6 +62,7 @@ from bondpbc.designs.symbolic_zero import (
     _cancels_unless_clear,
     _expanded,
     _tidy_frozen,
+    printed,
     tidy,
 )
 from bondpbc.designs.symbolic_zero import freeze as freeze  # re-exported
@@ -155,7 +156,7 @@ def _residual_check(
         m = maxima[i]
         held = bool(verdicts[i])
         ok = ok and held
-        text = str(e)  # printed once: a large residual prints slowly
+        text = printed(e)  # printed once: a large residual prints slowly (as_dict again)
         parts.append(f"{label} {i + 1}: {text} (sampled max |.| = {m:.3e} on the box)")
         data.append({"row": i + 1, "residual": text, "max_abs": m})
     box = ", ".join(f"{x}: [{a:.4g}, {b:.4g}]" for x, (a, b) in ctx.box.items())

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 import sympy as sp
 
 from bondpbc.designs.certificate import Certificate
+from bondpbc.designs.symbolic_zero import printed
 from bondpbc.expr import as_sympy
 from bondpbc.ph.closed_loop import ClosedLoop
 from bondpbc.ph.system import PHSystem
@@ -121,7 +122,7 @@ class Design:
             "Jd": [[str(e) for e in row] for row in self.Jd.tolist()],
             "Rd": [[str(e) for e in row] for row in self.Rd.tolist()],
             "g_perp": [[str(e) for e in row] for row in self.g_perp.tolist()],
-            "matching_rows": [str(r) for r in self.matching_rows],
+            "matching_rows": [printed(r) for r in self.matching_rows],  # as its check did
             "control_law": {k: str(v) for k, v in self.control_law.items()},
             "equilibrium": {k: float(v) for k, v in self.equilibrium.items()},
             "u_star": {k: str(v) for k, v in self.u_star.items()},

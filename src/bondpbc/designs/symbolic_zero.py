@@ -28,7 +28,29 @@ from bondpbc.expr import as_sympy
 if TYPE_CHECKING:
     from bondpbc.designs.numeric_context import Numeric
 
-__all__ = ["freeze", "tidy"]
+__all__ = ["freeze", "printed", "tidy"]
+
+#: expression -> ``str`` of it (bounded, cleared when full): a residual row is printed by
+#: its check and again by ``Design.as_dict``
+_PRINTED: dict[sp.Basic, str] = {}
+
+
+def printed(e: sp.Basic) -> str:
+    """``str(e)``, printed once per expression (sympy's printer on a large residual costs
+    more than the arithmetic that made it).
+
+    Examples
+    --------
+    >>> from bondpbc.symbols import sym
+    >>> printed(sym("x") ** 2 / 2)
+    'x**2/2'
+    """
+    hit = _PRINTED.get(e)
+    if hit is None:
+        if len(_PRINTED) >= 1024:
+            _PRINTED.clear()
+        hit = _PRINTED[e] = str(e)
+    return hit
 
 
 _OPAQUE = (sp.Integral, sp.Abs, sp.exp, sp.log, sp.sign, sp.Function)
