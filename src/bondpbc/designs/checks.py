@@ -40,7 +40,7 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -93,8 +93,10 @@ def rows(
     dH: sp.Matrix,
     dHa: sp.Matrix,
     states: Sequence[sp.Symbol] | None = None,
+    w: sp.MatrixBase | None = None,
 ) -> list[sp.Expr]:
-    """Matching rows, tidied.
+    """Matching rows, tidied; ``w``: ``(Ja - Ra) dH + (Jd - Rd) dHa`` when the caller has
+    it (the rows are then ``g_perp w``, the same product).
 
     Examples
     --------
@@ -104,7 +106,8 @@ def rows(
     [0]
     """
     out = []
-    for e in matching_rows(g_perp, Ja, Ra, Jd, Rd, dH, dHa):
+    found = matching_rows(g_perp, Ja, Ra, Jd, Rd, dH, dHa) if w is None else sp.Matrix(g_perp) * w
+    for e in found:
         row, frozen = _tidy_frozen(e, states)
         _remember_frozen(row, frozen)
         out.append(row)
@@ -127,11 +130,12 @@ def _residual_check(
     exprs: Sequence[sp.Expr],
     ctx: Numeric,
     label: str,
-    size: Sequence[sp.Expr] | None = None,
+    size: Sequence[sp.Expr] | Callable[[], Sequence[sp.Expr]] | None = None,
     frozen_forms: Sequence[sp.Expr] | None = None,
 ) -> Check:
     """Per row: exactly 0 (expansion, then ``cancel``), else its sampled max on the box
-    against ``1e-9`` of the size of the terms (``size`` rows, else 1).
+    against ``1e-9`` of the size of the terms (``size`` rows, or a function giving them,
+    called only when a row is sampled; else 1).
 
     A row that expansion leaves is tried with ``cancel`` unless it is clearly nonzero at
     one box point (:func:`_cancels_unless_clear`).  ``frozen_forms`` are the rows'
@@ -146,7 +150,11 @@ def _residual_check(
         i for i, f in frozen.items() if f != 0 and not _cancels_unless_clear(exprs[i], f, ctx)
     ]
     maxima = dict(zip(nonzero, ctx.max_abs_many([exprs[i] for i in nonzero]), strict=True))
-    verdicts = _held(maxima, size, ctx) if size else {i: m <= _REL for i, m in maxima.items()}
+    sizes = size() if callable(size) and maxima else size  # built only when a row is sampled
+    if sizes and not callable(sizes):
+        verdicts = _held(maxima, sizes, ctx)
+    else:
+        verdicts = {i: m <= _REL for i, m in maxima.items()}
     parts, data, ok = [], [], True
     for i, e in enumerate(exprs):
         if i not in maxima:
@@ -260,7 +268,10 @@ def certificate(
         res, fz = [a for a, _ in pairs], [b for _, b in pairs]
         out.append(_residual_check("invariants", res, ctx, "K dxi row", None, fz))
     dH, dHa = gradient(plant.H, states), gradient(Ha, states)
-    size = list(g_perp * (Jd - Rd) * dHa)  # tidied by the check where a row is nonzero
+
+    def size() -> list[sp.Expr]:  # the rows' terms: built only when a row is sampled
+        return list(g_perp * (Jd - Rd) * dHa)
+
     out.append(_residual_check("matching", mrows, ctx, "row", size))
     subs = {sym(k): v for k, v in law.items()}
     subs.update(plant.held_values())  # constant sources at their held values

@@ -156,13 +156,12 @@ def design(spec: DesignSpec) -> Design:
             Ha, lc_values = added_energy(spec.energy, plant.states, xi, Hp, x_star, dH, ctx)
     Hd = plant.H + Ha
     dHa = gradient(Ha, states)
-    derived = (g_plus * ((Ja - Ra) * dH + (Jd - Rd) * dHa - src)).applyfunc(
-        lambda e: _checks.tidy(e, states)
-    )
+    v = (Ja - Ra) * dH + (Jd - Rd) * dHa  # built once: the law's and the rows' vector
+    w = v - src
+    derived = (g_plus * w).applyfunc(lambda e: _checks.tidy(e, states))
     if g.free_symbols & set(states):  # state-dependent g: one row of g u = w, not g_plus
         from bondpbc.designs.scaled_rows import compact, pivot_law
 
-        w = (Ja - Ra) * dH + (Jd - Rd) * dHa - src
         at = {**ctx.param_values, **x_star}
         derived = pivot_law(g, w, at, states) or derived.applyfunc(compact)
     controls = [plant.inputs[i] for i in plant.indices("control")]
@@ -203,7 +202,7 @@ def design(spec: DesignSpec) -> Design:
     loop = ClosedLoop(
         full, sim_law, params=dict(spec.params), name=name, target=target, equilibrium=x_eq
     )
-    mrows = _checks.rows(g_perp, Ja, Ra, Jd, Rd, dH, dHa, states)
+    mrows = _checks.rows(g_perp, Ja, Ra, Jd, Rd, dH, dHa, states, w=v)
     if plant.indices("source"):  # the held sources' term of every row
         mrows = [_checks.tidy(r - e, states) for r, e in zip(mrows, g_perp * src, strict=True)]
     if isinstance(spec.method, LMISynthesis):  # numeric design: numeric rows
