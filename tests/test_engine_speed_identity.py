@@ -151,3 +151,17 @@ def test_designs_equal_with_every_shortcut_off(name: str, monkeypatch: pytest.Mo
     assert fast == slow
     data = json.loads(fast)["certificate"]
     assert any(c["name"] == "matching" for c in data["checks"])
+
+
+def test_hessian_is_sympys_hessian() -> None:
+    from bondpbc.bondgraph import load_model
+    from bondpbc.designs.matching import hessian
+    from bondpbc.ph.from_bondgraph import to_ph
+
+    plant = to_ph(load_model("quarter_car"))
+    for expr in (plant.H, x**3 * y + sp.exp(x * y), k * x**2 / 2):
+        xs = plant.states if expr is plant.H else (x, y)
+        assert sp.srepr(hessian(expr, xs)) == sp.srepr(sp.hessian(expr, xs))
+    m = hessian(x**2 * y, (x, y))
+    m[0, 0] = sp.Integer(9)  # a fresh matrix each call: the memo is not touched
+    assert hessian(x**2 * y, (x, y))[0, 0] == 2 * y

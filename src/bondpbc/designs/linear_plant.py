@@ -23,6 +23,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import sympy as sp
 
+from bondpbc.designs.matching import hessian
 from bondpbc.errors import DesignError, ParameterError
 from bondpbc.ph.system import PHSystem
 
@@ -85,7 +86,7 @@ def linear_data(plant: PHSystem) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
 
     refuse_feedthrough(plant, "LMI synthesis (linear_data)")
     xs = list(plant.states)
-    hess = sp.hessian(plant.H, xs)
+    hess = hessian(plant.H, xs)  # sympy.hessian's entries, derived once per plant
     if any(hess.has(x) for x in xs):
         dep = sorted(x.name for x in xs if hess.has(x))
         raise DesignError(

@@ -48,6 +48,38 @@ def gradient(expr: sp.Expr, states: Sequence[sp.Symbol]) -> sp.Matrix:
 
 #: (expression, states) -> its gradient (bounded, cleared when full)
 _GRADIENTS: dict[tuple[sp.Expr, tuple[sp.Symbol, ...]], sp.ImmutableMatrix] = {}
+#: (expression, states) -> its Hessian (bounded, cleared when full)
+_HESSIANS: dict[tuple[sp.Expr, tuple[sp.Symbol, ...]], sp.ImmutableMatrix] = {}
+
+
+def hessian(expr: sp.Expr, states: Sequence[sp.Symbol]) -> sp.Matrix:
+    """The Hessian of ``expr``: ``sympy.hessian``'s entries (``d/dx_j`` of the ``i``-th
+    entry of :func:`gradient` for ``i <= j``, mirrored), the gradient and the result
+    derived once per process.
+
+    Examples
+    --------
+    >>> from bondpbc.symbols import sym
+    >>> x, y = sym("x"), sym("y")
+    >>> hessian(x**2 * y, (x, y))
+    Matrix([
+    [2*y, 2*x],
+    [2*x,   0]])
+    """
+    e, xs = as_sympy(expr), tuple(states)
+    if not xs:
+        return sp.hessian(e, xs)  # its error for no variables
+    hit = _HESSIANS.get((e, xs))
+    if hit is None:
+        d = gradient(e, xs)
+        out = sp.zeros(len(xs), len(xs))
+        for i in range(len(xs)):
+            for j in range(i, len(xs)):
+                out[i, j] = out[j, i] = d[i].diff(xs[j])
+        if len(_HESSIANS) >= 256:
+            _HESSIANS.clear()
+        hit = _HESSIANS[(e, xs)] = sp.ImmutableMatrix(out)
+    return sp.Matrix(hit)
 
 
 def matching_rows(

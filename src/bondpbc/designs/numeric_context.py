@@ -215,20 +215,19 @@ class Numeric:
         es = [replace_integrals(e, self.nmap) for e in es] if self.nmap else es
         pts = self.samples()
         out = [float("nan")] * len(es)
-        known = set(cols)
-        ok = [i for i, e in enumerate(es) if not (e.free_symbols - known or e.has(sp.Integral))]
-        if not ok:
-            return out
         vals = np.array([float(self.param_values[k]) for k in params])
         full = np.hstack([pts, np.broadcast_to(vals, (len(pts), len(params)))])
         try:
-            got = evaluate([es[i] for i in ok], cols, full)
+            got = evaluate(es, cols, full)
         except (ArithmeticError, TypeError, ValueError, NameError):
             return out
-        for i, v in zip(ok, got, strict=True):
+        for i, v in enumerate(got):
             if np.iscomplexobj(v):
                 continue
-            arr = np.abs(np.asarray(v, dtype=float) * np.ones(len(pts)))
+            try:  # a symbol with no value is left symbolic (an object array): no number
+                arr = np.abs(np.asarray(v, dtype=float) * np.ones(len(pts)))
+            except (TypeError, ValueError):
+                continue
             if np.all(np.isfinite(arr)):
                 out[i] = float(np.max(arr))
         return out

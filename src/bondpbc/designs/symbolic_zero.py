@@ -177,12 +177,8 @@ def _term_values(e: sp.Expr, ctx: Numeric) -> np.ndarray | None:
 
     terms = sp.Add.make_args(replace_integrals(e, ctx.nmap) if ctx.nmap else e)
     params = tuple(ctx.param_values)
-    if set().union(*[t.free_symbols for t in terms]) - {*ctx.states, *params} or any(
-        t.has(sp.Integral) for t in terms
-    ):
-        return None  # a symbol with no value or an integral left: cancel decides
     point = np.concatenate([ctx.samples(1)[1], [float(ctx.param_values[k]) for k in params]])
-    try:
+    try:  # a symbol with no value stays symbolic: complex() of it fails
         got = evaluate(list(terms), (*ctx.states, *params), point[None, :])
         vals = np.array([complex(np.ravel(v)[0]) for v in got])
     except (ArithmeticError, TypeError, ValueError, NameError):  # then cancel, as without it
