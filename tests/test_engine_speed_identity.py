@@ -87,6 +87,25 @@ def test_cancel_screen_gives_the_exact_answer(expr: sp.Expr, zero: bool) -> None
         assert symbolic_zero._cancels(frozen) == zero
 
 
+@pytest.mark.parametrize(
+    "expr",
+    [
+        x / (x + 1) + 1 / (x + 1) - 1,  # zero: the expanded numerator vanishes
+        k * x / (k * x + y) + y / (k * x + y) - 1,
+        x / (x + 1) - 1,  # not zero
+        1 / (x - y) - 1 / (y - x) - 2 / (x - y),
+        sp.Rational(1, 3) * x / (x + 1) + x / (3 * x + 3) - 2 * x / (3 * (x + 1)),
+        0.1 * x / (x + 1) + 0.2 * x / (x + 1) - 0.3 * x / (x + 1) + 1 / x - 1 / x,  # floats
+        sp.sqrt(x) * sp.sqrt(x) / (x + 1) - x / (x + 1) + 1 / y - 1 / y,
+        (sp.sqrt(x) + 1) * (sp.sqrt(x) - 1) / (y + 1) - (x - 1) / (y + 1),  # half powers
+        sp.I * x / (x + 1) - sp.I + sp.I / (x + 1),
+    ],
+)
+def test_cancels_to_zero_is_cancel(expr: sp.Expr) -> None:
+    frozen = symbolic_zero._expanded(expr)
+    assert symbolic_zero._cancels_to_zero(frozen) == bool(sp.cancel(frozen) == 0)
+
+
 def test_term_values_are_the_terms_at_the_first_box_point() -> None:
     ctx = _ctx(k=2.0)
     expr = k * x + y**2 - 3
@@ -138,6 +157,7 @@ def test_gradient_memo_returns_a_fresh_matrix() -> None:
 def _without_shortcuts(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(checks, "_MARGIN", float("inf"))  # every size tidied and sampled
     monkeypatch.setattr(symbolic_zero, "_term_values", lambda e, ctx: None)  # always cancel
+    monkeypatch.setattr(symbolic_zero, "_cancels_to_zero", lambda f: bool(sp.cancel(f) == 0))
     monkeypatch.setattr(authority, "_finite_everywhere", lambda *a: False)  # lambdify
     monkeypatch.setattr(nc, "_MEMO_SIZE", 0)  # numeric() recomputed every time
 

@@ -139,7 +139,7 @@ def _expanded(e: sp.Expr) -> sp.Expr:
 def _cancels(frozen: sp.Expr) -> bool:
     """The expensive half of :func:`_zero`: ``cancel`` of an expanded, frozen expression
     with symbols in a denominator is 0 (within a size limit; False past it)."""
-    return _may_cancel(frozen) and bool(sp.cancel(frozen) == 0)
+    return _may_cancel(frozen) and _cancels_to_zero(frozen)
 
 
 def _may_cancel(frozen: sp.Expr) -> bool:
@@ -165,6 +165,22 @@ def _cancels_unless_clear(e: sp.Expr, frozen: sp.Expr, ctx: Numeric) -> bool:
         np.sum(np.abs(vals))
     ):
         return False
+    return _cancels_to_zero(frozen)
+
+
+def _cancels_to_zero(frozen: sp.Expr) -> bool:
+    """``cancel(frozen) == 0``, answered first by its cheaper half when the answer is sure.
+
+    With exact coefficients (no ``Float``) and integer powers only, ``frozen`` is a rational
+    function of independent atoms (symbols, and the frozen pieces as symbols); its
+    numerator over a common denominator, expanded, is then 0 exactly when the function
+    is 0, which is what ``cancel`` decides (measured: a third to a half of its time on the
+    search's structures).  A numerator that does not vanish, or floats (``cancel`` over
+    floats is not the exact rational arithmetic of an expansion), or fractional powers:
+    ``cancel`` itself."""
+    exact = not frozen.has(sp.Float) and all(p.exp.is_Integer for p in frozen.atoms(sp.Pow))
+    if exact and sp.expand(frozen.as_numer_denom()[0]) == 0:
+        return True
     return bool(sp.cancel(frozen) == 0)
 
 
