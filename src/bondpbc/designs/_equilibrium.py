@@ -67,7 +67,8 @@ def _target(
     cond = (g_perp * f).subs(x_star)
     fixed = [(i, e) for i, e in enumerate(cond) if not (e.free_symbols & set(free))]
     scale = max(1.0, ctx.scale(f.subs(x_star))) if not free else 1.0
-    bad_fixed = [(i, ctx.value(e)) for i, e in fixed if abs(ctx.value(e)) > 1e-9 * scale]
+    fixed_values = [(i, ctx.value(e)) for i, e in fixed]  # each evaluated once
+    bad_fixed = [(i, v) for i, v in fixed_values if abs(v) > 1e-9 * scale]
     if bad_fixed:
         raise DesignError(
             "no constant control holds the target "
@@ -117,7 +118,9 @@ def _target(
             x_star[x] = chosen.get(x, sp.Integer(0))
     residual = (g_perp * f).subs(x_star)
     worst = [(i, ctx.value(e)) for i, e in enumerate(residual)]
-    bad = [(i, v) for i, v in worst if abs(v) > 1e-9 * max(1.0, ctx.scale(f.subs(x_star)))]
+    fs = f.subs(x_star)  # f(x*): its scale once (it was evaluated again for every row)
+    lim = 1e-9 * max(1.0, ctx.scale(fs)) if worst else 0.0
+    bad = [(i, v) for i, v in worst if abs(v) > lim]
     if bad:
         raise DesignError(
             "no constant control holds x* = "
@@ -127,7 +130,7 @@ def _target(
             + "; pick x* on the plant's equilibrium set or give fewer components"
         )
     _check_box(plant, spec, {x: ctx.value(v) for x, v in x_star.items()})
-    u_star = -g_plus.subs(x_star) * f.subs(x_star)  # g may depend on x (then cancel)
+    u_star = -g_plus.subs(x_star) * fs  # g may depend on x (then cancel)
     u_star = u_star.applyfunc(sp.cancel if g_plus.free_symbols & set(free) else sp.expand)
     return x_star, u_star
 
