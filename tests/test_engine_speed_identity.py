@@ -185,3 +185,17 @@ def test_hessian_is_sympys_hessian() -> None:
     m = hessian(x**2 * y, (x, y))
     m[0, 0] = sp.Integer(9)  # a fresh matrix each call: the memo is not touched
     assert hessian(x**2 * y, (x, y))[0, 0] == 2 * y
+
+
+def test_zeroed_is_subs() -> None:
+    from bondpbc.designs.matching import _zeroed
+
+    s1, s2 = sp.Dummy("S1"), sp.Dummy("S2")
+    free = {s1: 0, s2: 0}
+    for v in (
+        k * x / (x + y) + sp.Rational(1, 3),  # no unknown: returned as it is
+        k * s1 + x / (s2 + 1),  # unknowns present: substituted
+        sp.exp(k) * x + sp.Piecewise((x, x > 0), (y, True)),  # not plain: substituted
+        sp.Integer(5),
+    ):
+        assert sp.srepr(_zeroed(v, free)) == sp.srepr(v.subs(free))

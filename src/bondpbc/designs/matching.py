@@ -19,7 +19,7 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from itertools import combinations_with_replacement
 
 import sympy as sp
@@ -103,6 +103,21 @@ def matching_rows(
     """
     refuse_text(g_perp, Ja, Ra, Jd, Rd, dH, dHa, what="a matching-row matrix")
     return sp.Matrix(g_perp) * ((Ja - Ra) * dH + (Jd - Rd) * dHa)
+
+
+#: the node types whose ``subs`` only rebuilds (``_eval_subs`` makes no replacement of
+#: its own for a symbol that is not there)
+_PLAIN = (sp.Add, sp.Mul, sp.Pow, sp.Symbol, sp.Number)
+
+
+def _zeroed(v: sp.Expr, free: Mapping[sp.Symbol, sp.Expr]) -> sp.Expr:
+    """``v.subs(free)``; ``v`` itself when no key occurs in it and it is built of plain
+    arithmetic only (then every substitution leaves it as it is: a linear solution that
+    leaves no unknown free, the usual case, skips one walk per unknown)."""
+    for node in sp.preorder_traversal(v):
+        if node in free or not isinstance(node, _PLAIN):
+            return v.subs(free)
+    return v
 
 
 def _is_affine(vec: sp.MatrixBase, states: Sequence[sp.Symbol]) -> bool:
@@ -223,6 +238,6 @@ range of g_perp (Jd - Rd) d(quadratic)
                 )
         raise DesignError("no quadratic particular solution of the matching rows")
     free = {u: 0 for u in unknowns}
-    values = {u: as_sympy(v, "a solution").subs(free) for u, v in sol.items()}
+    values = {u: _zeroed(as_sympy(v, "a solution"), free) for u, v in sol.items()}
     Hp = (x.T * Smat * x)[0] / 2 + (sp.Matrix(lin).T * x)[0]
     return sp.expand(Hp.subs(values))
