@@ -26,7 +26,15 @@ Speed (issues 9, 11): the Jacobian of the closed loop and the Hessian of ``Hd`` 
 are numbers from forward-mode differentiation (:mod:`bondpbc.designs.jet`, the symbolic
 ``jacobian`` only as a fallback); the sampled values come from
 :mod:`bondpbc.designs.numeval` (the expression graph evaluated once in numpy, no
-``lambdify`` printing); each residual is expanded once.
+``lambdify`` printing); each residual is expanded once.  Shortcuts that cannot change a
+verdict or a text (``tests/test_engine_speed_identity.py`` holds each against the route
+it replaces, and whole designs with all of them off): a sampled row's verdict is taken
+from the rough size of its terms (:meth:`Numeric.rough_max_abs_many`: no substitution,
+no expansion) when the residual is tenfold clear of the threshold either way, the tidy
+size only nearer (:func:`_held`); the ``cancel`` screen evaluates the terms with the
+parameters as numbers beside the point; an exact zero without floats is proved by its
+expanded numerator before ``cancel``; ``Numeric.numeric`` and ``gradient`` remember
+what they derived; a residual is printed once.
 
 Examples
 --------
