@@ -26,7 +26,15 @@ Speed (issues 9, 11): the Jacobian of the closed loop and the Hessian of ``Hd`` 
 are numbers from forward-mode differentiation (:mod:`bondpbc.designs.jet`, the symbolic
 ``jacobian`` only as a fallback); the sampled values come from
 :mod:`bondpbc.designs.numeval` (the expression graph evaluated once in numpy, no
-``lambdify`` printing); each residual is expanded once.
+``lambdify`` printing); each residual is expanded once.  Shortcuts that cannot change a
+verdict or a text (``tests/test_engine_speed_identity.py`` holds each against the route
+it replaces, and whole designs with all of them off): a sampled row's verdict is taken
+from the rough size of its terms (:meth:`Numeric.rough_max_abs_many`: no substitution,
+no expansion) when the residual is tenfold clear of the threshold either way, the tidy
+size only nearer (:func:`_held`); the ``cancel`` screen evaluates the terms with the
+parameters as numbers beside the point; an exact zero without floats is proved by its
+expanded numerator before ``cancel``; ``Numeric.numeric`` and ``gradient`` remember
+what they derived; a residual is printed once.
 
 Examples
 --------
@@ -40,7 +48,7 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -62,6 +70,7 @@ from bondpbc.designs.symbolic_zero import (
     _cancels_unless_clear,
     _expanded,
     _tidy_frozen,
+    printed,
     tidy,
 )
 from bondpbc.designs.symbolic_zero import freeze as freeze  # re-exported
@@ -92,8 +101,10 @@ def rows(
     dH: sp.Matrix,
     dHa: sp.Matrix,
     states: Sequence[sp.Symbol] | None = None,
+    w: sp.MatrixBase | None = None,
 ) -> list[sp.Expr]:
-    """Matching rows, tidied.
+    """Matching rows, tidied; ``w``: ``(Ja - Ra) dH + (Jd - Rd) dHa`` when the caller has
+    it (the rows are then ``g_perp w``, the same product).
 
     Examples
     --------
@@ -103,7 +114,8 @@ def rows(
     [0]
     """
     out = []
-    for e in matching_rows(g_perp, Ja, Ra, Jd, Rd, dH, dHa):
+    found = matching_rows(g_perp, Ja, Ra, Jd, Rd, dH, dHa) if w is None else sp.Matrix(g_perp) * w
+    for e in found:
         row, frozen = _tidy_frozen(e, states)
         _remember_frozen(row, frozen)
         out.append(row)
@@ -126,11 +138,12 @@ def _residual_check(
     exprs: Sequence[sp.Expr],
     ctx: Numeric,
     label: str,
-    size: Sequence[sp.Expr] | None = None,
+    size: Sequence[sp.Expr] | Callable[[], Sequence[sp.Expr]] | None = None,
     frozen_forms: Sequence[sp.Expr] | None = None,
 ) -> Check:
     """Per row: exactly 0 (expansion, then ``cancel``), else its sampled max on the box
-    against ``1e-9`` of the size of the terms (``size`` rows, else 1).
+    against ``1e-9`` of the size of the terms (``size`` rows, or a function giving them,
+    called only when a row is sampled; else 1).
 
     A row that expansion leaves is tried with ``cancel`` unless it is clearly nonzero at
     one box point (:func:`_cancels_unless_clear`).  ``frozen_forms`` are the rows'
@@ -145,15 +158,11 @@ def _residual_check(
         i for i, f in frozen.items() if f != 0 and not _cancels_unless_clear(exprs[i], f, ctx)
     ]
     maxima = dict(zip(nonzero, ctx.max_abs_many([exprs[i] for i in nonzero]), strict=True))
-    refs = dict(
-        zip(
-            nonzero,
-            ctx.max_abs_many([tidy(size[i], ctx.states) for i in nonzero])
-            if size
-            else [1.0] * len(nonzero),
-            strict=True,
-        )
-    )
+    sizes = size() if callable(size) and maxima else size  # built only when a row is sampled
+    if sizes and not callable(sizes):
+        verdicts = _held(maxima, sizes, ctx)
+    else:
+        verdicts = {i: m <= _REL for i, m in maxima.items()}
     parts, data, ok = [], [], True
     for i, e in enumerate(exprs):
         if i not in maxima:
@@ -161,14 +170,46 @@ def _residual_check(
             data.append({"row": i + 1, "residual": "0", "max_abs": 0.0})
             continue
         m = maxima[i]
-        held = bool(m <= _REL * max(1.0, refs[i]))
+        held = bool(verdicts[i])
         ok = ok and held
-        text = str(e)  # printed once: a large residual prints slowly
+        text = printed(e)  # printed once: a large residual prints slowly (as_dict again)
         parts.append(f"{label} {i + 1}: {text} (sampled max |.| = {m:.3e} on the box)")
         data.append({"row": i + 1, "residual": text, "max_abs": m})
     box = ", ".join(f"{x}: [{a:.4g}, {b:.4g}]" for x, (a, b) in ctx.box.items())
     pts = f" ({_SAMPLES + 1} points, seed 0)" if maxima else ""
     return Check(name, ok, "; ".join(parts) + f"; box {box}{pts}", data)
+
+
+#: a row's verdict is taken from the rough size of its terms
+#: (:meth:`Numeric.rough_max_abs_many`) when its residual is this factor clear of the
+#: threshold that size gives; nearer, the size is tidied and sampled exactly
+_MARGIN = 10.0
+
+
+def _held(maxima: Mapping[int, float], size: Sequence[sp.Expr], ctx: Numeric) -> dict[int, bool]:
+    """Per sampled row ``i``: ``maxima[i] <= 1e-9 max(1, ref_i)`` with ``ref_i`` the sampled
+    max of ``|size[i]|`` tidied (the check's rule).
+
+    The tidy form and the rough one (the row as it stands, the parameters as numbers) are
+    the same function, so their sampled maxima agree up to round-off; where the residual
+    is a factor :data:`_MARGIN` clear of the rough threshold on either side, the exact
+    threshold gives the same verdict (unless round-off alone moved the size tenfold) and
+    the tidy form is not built.  Rows nearer the threshold, or whose rough size is not a
+    finite number (a division by zero that ``tidy`` cancels), take the exact route."""
+    rough = dict(zip(maxima, ctx.rough_max_abs_many([size[i] for i in maxima]), strict=True))
+    out: dict[int, bool] = {}
+    for i, m in maxima.items():
+        lim = _REL * max(1.0, rough[i])
+        if np.isfinite(lim) and np.isfinite(m):
+            if m * _MARGIN <= lim:
+                out[i] = True
+            elif m > _MARGIN * lim:
+                out[i] = False
+    near = [i for i in maxima if i not in out]
+    exact = ctx.max_abs_many([tidy(size[i], ctx.states) for i in near])
+    for i, ref in zip(near, exact, strict=True):
+        out[i] = bool(maxima[i] <= _REL * max(1.0, ref))
+    return out
 
 
 def _jacobian_at_star(exprs: sp.Matrix, ctx: Numeric) -> np.ndarray:
@@ -235,7 +276,10 @@ def certificate(
         res, fz = [a for a, _ in pairs], [b for _, b in pairs]
         out.append(_residual_check("invariants", res, ctx, "K dxi row", None, fz))
     dH, dHa = gradient(plant.H, states), gradient(Ha, states)
-    size = list(g_perp * (Jd - Rd) * dHa)  # tidied by the check where a row is nonzero
+
+    def size() -> list[sp.Expr]:  # the rows' terms: built only when a row is sampled
+        return list(g_perp * (Jd - Rd) * dHa)
+
     out.append(_residual_check("matching", mrows, ctx, "row", size))
     subs = {sym(k): v for k, v in law.items()}
     subs.update(plant.held_values())  # constant sources at their held values

@@ -19,7 +19,7 @@ Examples
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from itertools import combinations_with_replacement
 
 import sympy as sp
@@ -37,7 +37,49 @@ def gradient(expr: sp.Expr, states: Sequence[sp.Symbol]) -> sp.Matrix:
     >>> gradient(sym("x") ** 2, (sym("x"),))
     Matrix([[2*x]])
     """
-    return sp.Matrix([sp.diff(as_sympy(expr), x) for x in states])
+    e, xs = as_sympy(expr), tuple(states)
+    hit = _GRADIENTS.get((e, xs))
+    if hit is None:  # a design asks for dH, dHa, dxi in several steps: derived once
+        if len(_GRADIENTS) >= 512:
+            _GRADIENTS.clear()
+        hit = _GRADIENTS[(e, xs)] = sp.ImmutableMatrix([sp.diff(e, x) for x in xs])
+    return sp.Matrix(hit)
+
+
+#: (expression, states) -> its gradient (bounded, cleared when full)
+_GRADIENTS: dict[tuple[sp.Expr, tuple[sp.Symbol, ...]], sp.ImmutableMatrix] = {}
+#: (expression, states) -> its Hessian (bounded, cleared when full)
+_HESSIANS: dict[tuple[sp.Expr, tuple[sp.Symbol, ...]], sp.ImmutableMatrix] = {}
+
+
+def hessian(expr: sp.Expr, states: Sequence[sp.Symbol]) -> sp.Matrix:
+    """The Hessian of ``expr``: ``sympy.hessian``'s entries (``d/dx_j`` of the ``i``-th
+    entry of :func:`gradient` for ``i <= j``, mirrored), the gradient and the result
+    derived once per process.
+
+    Examples
+    --------
+    >>> from bondpbc.symbols import sym
+    >>> x, y = sym("x"), sym("y")
+    >>> hessian(x**2 * y, (x, y))
+    Matrix([
+    [2*y, 2*x],
+    [2*x,   0]])
+    """
+    e, xs = as_sympy(expr), tuple(states)
+    if not xs:
+        return sp.hessian(e, xs)  # its error for no variables
+    hit = _HESSIANS.get((e, xs))
+    if hit is None:
+        d = gradient(e, xs)
+        out = sp.zeros(len(xs), len(xs))
+        for i in range(len(xs)):
+            for j in range(i, len(xs)):
+                out[i, j] = out[j, i] = d[i].diff(xs[j])
+        if len(_HESSIANS) >= 256:
+            _HESSIANS.clear()
+        hit = _HESSIANS[(e, xs)] = sp.ImmutableMatrix(out)
+    return sp.Matrix(hit)
 
 
 def matching_rows(
@@ -61,6 +103,21 @@ def matching_rows(
     """
     refuse_text(g_perp, Ja, Ra, Jd, Rd, dH, dHa, what="a matching-row matrix")
     return sp.Matrix(g_perp) * ((Ja - Ra) * dH + (Jd - Rd) * dHa)
+
+
+#: the node types whose ``subs`` only rebuilds (``_eval_subs`` makes no replacement of
+#: its own for a symbol that is not there)
+_PLAIN = (sp.Add, sp.Mul, sp.Pow, sp.Symbol, sp.Number)
+
+
+def _zeroed(v: sp.Expr, free: Mapping[sp.Symbol, sp.Expr]) -> sp.Expr:
+    """``v.subs(free)``; ``v`` itself when no key occurs in it and it is built of plain
+    arithmetic only (then every substitution leaves it as it is: a linear solution that
+    leaves no unknown free, the usual case, skips one walk per unknown)."""
+    for node in sp.preorder_traversal(v):
+        if node in free or not isinstance(node, _PLAIN):
+            return v.subs(free)
+    return v
 
 
 def _is_affine(vec: sp.MatrixBase, states: Sequence[sp.Symbol]) -> bool:
@@ -181,6 +238,6 @@ range of g_perp (Jd - Rd) d(quadratic)
                 )
         raise DesignError("no quadratic particular solution of the matching rows")
     free = {u: 0 for u in unknowns}
-    values = {u: as_sympy(v, "a solution").subs(free) for u, v in sol.items()}
+    values = {u: _zeroed(as_sympy(v, "a solution"), free) for u, v in sol.items()}
     Hp = (x.T * Smat * x)[0] / 2 + (sp.Matrix(lin).T * x)[0]
     return sp.expand(Hp.subs(values))

@@ -28,7 +28,29 @@ from bondpbc.expr import as_sympy
 if TYPE_CHECKING:
     from bondpbc.designs.numeric_context import Numeric
 
-__all__ = ["freeze", "tidy"]
+__all__ = ["freeze", "printed", "tidy"]
+
+#: expression -> ``str`` of it (bounded, cleared when full): a residual row is printed by
+#: its check and again by ``Design.as_dict``
+_PRINTED: dict[sp.Basic, str] = {}
+
+
+def printed(e: sp.Basic) -> str:
+    """``str(e)``, printed once per expression (sympy's printer on a large residual costs
+    more than the arithmetic that made it).
+
+    Examples
+    --------
+    >>> from bondpbc.symbols import sym
+    >>> printed(sym("x") ** 2 / 2)
+    'x**2/2'
+    """
+    hit = _PRINTED.get(e)
+    if hit is None:
+        if len(_PRINTED) >= 1024:
+            _PRINTED.clear()
+        hit = _PRINTED[e] = str(e)
+    return hit
 
 
 _OPAQUE = (sp.Integral, sp.Abs, sp.exp, sp.log, sp.sign, sp.Function)
@@ -117,7 +139,7 @@ def _expanded(e: sp.Expr) -> sp.Expr:
 def _cancels(frozen: sp.Expr) -> bool:
     """The expensive half of :func:`_zero`: ``cancel`` of an expanded, frozen expression
     with symbols in a denominator is 0 (within a size limit; False past it)."""
-    return _may_cancel(frozen) and bool(sp.cancel(frozen) == 0)
+    return _may_cancel(frozen) and _cancels_to_zero(frozen)
 
 
 def _may_cancel(frozen: sp.Expr) -> bool:
@@ -133,22 +155,51 @@ def _cancels_unless_clear(e: sp.Expr, frozen: sp.Expr, ctx: Numeric) -> bool:
     """:func:`_cancels`, skipped (False) when ``e`` is clearly nonzero at one box point:
     its value there exceeds :data:`_CLEARLY_NONZERO` times the sum of the magnitudes of
     its terms, so no identity can hide behind round-off and ``cancel`` could only say
-    "not zero".  One forward evaluation (:mod:`bondpbc.designs.jet`), no ``lambdify``."""
-    from bondpbc.designs.jet import JetUnsupported, value_and_jacobian
-
+    "not zero".  The terms are evaluated as they stand, the parameters given as numbers
+    beside the point (:func:`bondpbc.designs.numeval.evaluate`: no substituted copy of
+    the expression is built); only the decision to try ``cancel`` depends on them."""
     if not _may_cancel(frozen):
         return False
-    # the terms substituted each on its own (a substituted sum would merge like terms,
-    # hiding their magnitudes) but in one call, as the arguments of a Tuple
-    terms = ctx.numeric(sp.Tuple(*sp.Add.make_args(e))).args
-    point = ctx.samples(1)[1]
-    try:
-        vals = value_and_jacobian(list(terms), ctx.states, point)[0]
-    except (JetUnsupported, ArithmeticError, TypeError, ValueError):  # then cancel, as without it
-        return bool(sp.cancel(frozen) == 0)
-    if abs(float(np.sum(vals))) > _CLEARLY_NONZERO * float(np.sum(np.abs(vals))):
+    vals = _term_values(e, ctx)
+    if vals is not None and abs(complex(np.sum(vals))) > _CLEARLY_NONZERO * float(
+        np.sum(np.abs(vals))
+    ):
         return False
+    return _cancels_to_zero(frozen)
+
+
+def _cancels_to_zero(frozen: sp.Expr) -> bool:
+    """``cancel(frozen) == 0``, answered first by its cheaper half when the answer is sure.
+
+    With exact coefficients (no ``Float``) and integer powers only, ``frozen`` is a rational
+    function of independent atoms (symbols, and the frozen pieces as symbols); its
+    numerator over a common denominator, expanded, is then 0 exactly when the function
+    is 0, which is what ``cancel`` decides (measured: a third to a half of its time on the
+    search's structures).  A numerator that does not vanish, or floats (``cancel`` over
+    floats is not the exact rational arithmetic of an expansion), or fractional powers:
+    ``cancel`` itself."""
+    exact = not frozen.has(sp.Float) and all(p.exp.is_Integer for p in frozen.atoms(sp.Pow))
+    if exact and sp.expand(frozen.as_numer_denom()[0]) == 0:
+        return True
     return bool(sp.cancel(frozen) == 0)
+
+
+def _term_values(e: sp.Expr, ctx: Numeric) -> np.ndarray | None:
+    """The values of the terms of ``e`` (each on its own: a substituted sum would merge
+    like terms, hiding their magnitudes) at the first box point after ``x*``, or None
+    when they do not evaluate to finite numbers there."""
+    from bondpbc.designs.invariants import replace_integrals
+    from bondpbc.designs.numeval import evaluate
+
+    terms = sp.Add.make_args(replace_integrals(e, ctx.nmap) if ctx.nmap else e)
+    params = tuple(ctx.param_values)
+    point = np.concatenate([ctx.samples(1)[1], [float(ctx.param_values[k]) for k in params]])
+    try:  # a symbol with no value stays symbolic: complex() of it fails
+        got = evaluate(list(terms), (*ctx.states, *params), point[None, :])
+        vals = np.array([complex(np.ravel(v)[0]) for v in got])
+    except (ArithmeticError, TypeError, ValueError, NameError):  # then cancel, as without it
+        return None
+    return vals if np.all(np.isfinite(vals)) else None
 
 
 #: a residual whose sampled max exceeds this times the sum of the magnitudes of its terms
