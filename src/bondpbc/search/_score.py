@@ -37,7 +37,7 @@ __all__ = ["penalised_raw"]
 _BLOCK = 128  # numpy's pairwise summation block
 
 
-@numba.njit(cache=True, boundscheck=False)
+@numba.njit(cache=True, boundscheck=False, fastmath=False)  # also when a fast-math kernel calls it
 def _pairwise(v: np.ndarray, idx: np.ndarray) -> float:  # pragma: no cover (compiled)
     """numpy's pairwise sum of ``v[idx]`` (its unrolled blocks of 8, its split above 128)."""
     n = idx.shape[0]
@@ -70,7 +70,7 @@ def _pairwise(v: np.ndarray, idx: np.ndarray) -> float:  # pragma: no cover (com
     return _pairwise(v, idx[:n2]) + _pairwise(v, idx[n2:])
 
 
-@numba.njit(cache=True, boundscheck=False)
+@numba.njit(cache=True, boundscheck=False, fastmath=False)  # also when a fast-math kernel calls it
 def _column(
     raw: np.ndarray, c: int, col: int, rms: bool, dt: float, T: np.ndarray
 ) -> np.ndarray:  # pragma: no cover (compiled)
@@ -89,7 +89,7 @@ def _column(
     return out
 
 
-@numba.njit(cache=True, boundscheck=False)
+@numba.njit(cache=True, boundscheck=False, fastmath=False)  # also when a fast-math kernel calls it
 def penalised_raw(
     raw: np.ndarray,  # (C, S, 14) the kernel's sums and peaks
     c: int,  # the candidate

@@ -394,6 +394,71 @@ class Evaluator:
             out.append((slice(b, b + 1), done))
         return tuple(out)
 
+    @cached_property
+    def _stage_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """:attr:`stages` as arrays: the blocks in run order, ``(G + 1, S)`` done masks
+        (row ``g``: the scenarios finished before stage ``g``; the last row: all)."""
+        blocks = np.array([blk.start for blk, _ in self.stages], dtype=np.int64)
+        done = np.zeros((len(self.stages) + 1, len(self.scenarios)), dtype=bool)
+        for g, (_, d) in enumerate(self.stages):
+            done[g + 1] = d
+        blocks.flags.writeable = False
+        done.flags.writeable = False
+        return blocks, done
+
+    def lazy_penalised(
+        self,
+        gains: np.ndarray,
+        score: tuple[np.ndarray, ...],
+        f: float,
+        zeta: float,
+        penalty: float,
+        above: float = math.inf,
+    ) -> float:
+        """One gain row's penalised cost if at most ``above``, else a bound above ``above``.
+
+        The lane kernel's run of :attr:`stages` in one compiled call
+        (:func:`bondpbc.search._staged.staged_cost`), bounded every
+        :data:`bondpbc.search._staged.CHUNK` steps by
+        :func:`bondpbc.search._score.penalised_raw` of the sums so far and stopped once
+        the bound exceeds ``above``.  ``score`` is that function's ``(T, prim, prim_idx,
+        cons, limits, ptr, idx)``; ``f`` the primary objective when given (NaN: from the
+        simulation), ``zeta`` the smallest damping ratio.  Quarter-car gains only
+        (:meth:`lanes_for`).
+
+        Examples
+        --------
+        >>> from bondpbc.search.problem import Bump
+        >>> ev = Evaluator.for_plant("quarter_car", (Bump("b", 0.05, 1.0, 2.0, 1.0),), 0.01)
+        >>> one = np.zeros(1, dtype=np.int64)
+        >>> spec = (ev.durations, np.array([0, 0, 0]), np.zeros(1, np.int64),
+        ...         np.zeros((0, 3), np.int64), np.zeros(0), one, np.zeros(0, np.int64))
+        >>> v = ev.lazy_penalised(np.zeros((1, 4)), spec, math.nan, 0.0, 10.0)
+        >>> bool(v == ev.evaluate(np.zeros((1, 4)))["peak_body_velocity"][0, 0])
+        True
+        """
+        from bondpbc.search._staged import CHUNK, staged_cost
+
+        K = np.ascontiguousarray(np.atleast_2d(np.asarray(gains, dtype=float)))
+        phi_ol, gu_ol, gv_ol, arow, consts, _ = self._fixed
+        raw = np.zeros((1, len(self.scenarios), len(_RAW)))
+        return float(
+            staged_cost(
+                self.augmented(K),
+                K,
+                (phi_ol, gu_ol, gv_ol, arow, consts),
+                (*self._lanes, self.wk),
+                self._stage_arrays,
+                score,
+                float(f),
+                float(zeta),
+                float(penalty),
+                float(above),
+                CHUNK,
+                raw,
+            )
+        )
+
     def evaluate_staged(
         self, gains: np.ndarray, names: frozenset[str] | None = None
     ) -> Iterator[tuple[dict[str, np.ndarray], np.ndarray]]:

@@ -16,7 +16,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bondpbc.search._score import penalised_raw
 from bondpbc.search.families import (
     LinearPlant,
     StateFeedbackFamily,
@@ -213,14 +212,15 @@ class _Runner:
         (:func:`bondpbc.search.neldermead.nelder_mead`).
 
         The certificate first (:func:`bondpbc.search.single.certify_gain` for a plain
-        state feedback, the batched one otherwise: the same verdict); then the bound
-        before each stage of the local evaluator's simulation
-        (:attr:`bondpbc.search.evaluate.Evaluator.stages`, shortest first): the
-        objective given (it needs no simulation) with no penalty, then
-        :func:`bondpbc.search._score.penalised_raw` of the scenarios simulated so far (a
-        lower bound; with every scenario, :meth:`penalised` of :meth:`score`, to the
-        bit).  Without a local quarter-car evaluator: :meth:`penalised` of
-        :meth:`score` of ``simulate``.
+        state feedback, the batched one otherwise: the same verdict); then the objective
+        given (it needs no simulation) with no penalty; then the local evaluator's
+        simulation (:meth:`bondpbc.search.evaluate.Evaluator.lazy_penalised`: its
+        stages, shortest first, in one compiled call), bounded every
+        :data:`bondpbc.search._staged.CHUNK` steps by
+        :func:`bondpbc.search._score.penalised_raw` of the sums and peaks so far (a
+        lower bound; with every scenario finished, :meth:`penalised` of :meth:`score`,
+        to the bit) and stopped as soon as the bound exceeds ``above``.  Without a local
+        quarter-car evaluator: :meth:`penalised` of :meth:`score` of ``simulate``.
         """
         if type(fam) is StateFeedbackFamily:  # theta is K
             K = np.atleast_2d(np.asarray(theta, dtype=float))
@@ -247,17 +247,9 @@ class _Runner:
         zeta = 0.0
         if self._spec[-1]:  # a damping-ratio limit: as score computes it
             zeta = float((-eig.real / np.maximum(np.abs(eig), 1e-300)).min(axis=1)[0])
-        raw = np.zeros((1, len(self.problem.scenarios), ev.raw_width))
         prim, prim_idx, cons, limits, ptr, idx, _ = self._spec
-        T = ev.durations
-        for blocks, done in ev.stages:
-            ev.run_stage(K, raw, blocks)
-            v = penalised_raw(
-                raw, 0, ev.dt, T, done, f, prim, prim_idx, cons, limits, ptr, idx, zeta, PENALTY
-            )
-            if v > above or done.all():
-                return float(v)
-        raise AssertionError("the last stage simulates every scenario")
+        spec = (ev.durations, prim, prim_idx, cons, limits, ptr, idx)
+        return ev.lazy_penalised(K, spec, f, zeta, PENALTY, above)
 
     @cached_property
     def _spec(self) -> tuple[Any, ...]:
