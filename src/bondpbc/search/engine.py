@@ -46,6 +46,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from bondpbc._gc import no_gc
 from bondpbc.search.evaluate import Evaluator
 from bondpbc.search.families import (
     StateFeedbackFamily,
@@ -252,11 +253,14 @@ def run_search(
         rng = np.random.default_rng(prob.seed)
         from bondpbc.search._progress import bar
 
-        with bar(len(prob.generators), "generators", progress) as pb:
+        # the collector paused: a search leaves no cyclic garbage (none to collect after
+        # a bundled search), and in a forked worker (the report's search tasks) each
+        # full collection would walk the whole inherited heap (~0.14 CPU s a search)
+        with no_gc(), bar(len(prob.generators), "generators", progress) as pb:
             for g in prob.generators:
                 GENERATORS[g.kind](runner, g, rng)
                 pb.update(1)
-        baselines = _baselines(runner, ev)
+            baselines = _baselines(runner, ev)
     finally:
         if client is not None:
             from bondpbc.search.distributed import close
