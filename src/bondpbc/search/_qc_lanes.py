@@ -209,7 +209,7 @@ def _lanes(
     return sat
 
 
-@numba.njit(cache=True, fastmath=_FM, boundscheck=False)
+@numba.njit(cache=True, fastmath=_FM, boundscheck=False, inline="always")
 def _saturated(
     wa: np.ndarray,
     k: int,
@@ -219,7 +219,10 @@ def _saturated(
     lo: float,
     hi: float,
 ) -> None:
-    """The slow path: lanes outside the bound take the saturated open-loop step."""
+    """The slow path: lanes outside the bound take the saturated open-loop step.
+
+    Inlined (as the step itself): called, it took the seven words of each of its array
+    arguments on the stack at every saturated step (the same arithmetic either way)."""
     for j in range(W):
         u = wa[W * _U + j]
         if lo <= u <= hi or not float(k) < wa[W * _END + j]:
