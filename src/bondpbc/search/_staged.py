@@ -43,7 +43,18 @@ from typing import Any
 import numba
 import numpy as np
 
-from bondpbc.search._qc_lanes import _ACC, _D, _END, _FM, _ROWS, W, _lanes, _saturated, _wk_mode
+from bondpbc.search._qc_lanes import (
+    _ACC,
+    _D,
+    _END,
+    _FM,
+    _ROWS,
+    W,
+    _lanes,
+    _live,
+    _saturated,
+    _wk_mode,
+)
 from bondpbc.search._score import penalised_raw
 from bondpbc.sim.linear import expm_pade13
 
@@ -100,7 +111,6 @@ def staged_cost(
         _wk_mode(wk, 2),
         _wk_mode(wk, 3),
     )
-    nl = order.shape[1]
     wa = np.zeros(W * _ROWS)
     e = expm_pade13(acl[0])
     p = (
@@ -119,6 +129,7 @@ def staged_cost(
         for j in range(W):
             wa[W * _END + j] = float(steps[b, j])
         nk = steps[b, 0]
+        nl = _live(order, b)
         k = 0
         while k <= nk:
             stop = min(k + chunk, nk + 1)
