@@ -1,13 +1,13 @@
-"""The optimisers' compiled staged cost: the lane kernel's bits, bounds that only grow.
+"""The optimisers' compiled staged cost: the batch's bits, bounds that only grow.
 
-:func:`bondpbc.search._staged.staged_cost` runs one candidate's lane blocks in chunks of
-steps and stops once the penalised cost of the sums so far exceeds the threshold.  With
-no threshold it must give the lane kernel's raw sums and peaks to the bit and the cost
-:func:`bondpbc.search._score.penalised_raw` gives of them called alone (the kernel is
-fast-math; a callee without flags of its own would inherit them); stopped early, its
-sums must lie below the finished ones and its answer between the threshold and the
-exact cost.  Gains around the H2 one, wide enough that some saturate the actuator and
-some are rejected early.
+:func:`bondpbc.search._qc_lanes.lane_kernel` with a threshold runs a candidate's lane
+blocks in chunks of steps and stops once the penalised cost of the sums so far exceeds
+the threshold.  With no threshold it must give the batch's raw sums and peaks to the bit
+whatever the chunks, and the cost :func:`bondpbc.search._score.penalised_raw` gives of
+them called alone (the kernel is fast-math; a callee without flags of its own would
+inherit them); stopped early, its sums must lie below the finished ones and its answer
+between the threshold and the exact cost.  Gains around the H2 one, wide enough that
+some saturate the actuator and some are rejected early.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ import math
 import numpy as np
 import pytest
 
+from bondpbc.search._qc_lanes import lane_kernel
 from bondpbc.search._score import penalised_raw
-from bondpbc.search._staged import staged_cost
 from bondpbc.search.engine import _saturation
 from bondpbc.search.evaluate import Evaluator
 from bondpbc.search.generators import h2_bounds_gain
@@ -45,7 +45,7 @@ def _staged(
     K = np.ascontiguousarray(K[None])
     phi_ol, gu_ol, gv_ol, arow, consts, _ = ev._fixed
     raw = np.zeros((1, len(ev.scenarios), ev.raw_width))
-    v = staged_cost(
+    v = lane_kernel(
         ev.augmented(K),
         K,
         (phi_ol, gu_ol, gv_ol, arow, consts),
@@ -58,7 +58,7 @@ def _staged(
         above,
         chunk,
         raw,
-    )
+    )[0]
     return float(v), raw
 
 

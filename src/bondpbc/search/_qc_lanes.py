@@ -22,6 +22,22 @@ arithmetic as the general kernel).  Used by
 :meth:`bondpbc.search.evaluate.Evaluator.evaluate` whenever the plant has 4 states and Wk
 4 modes (the quarter car).
 
+The same kernel answers the optimisers (:meth:`bondpbc.search.runner._Runner.lazy_cost`
+through :meth:`~bondpbc.search.evaluate.Evaluator.lazy_penalised`), who need a
+candidate's penalised cost only when it is at most a threshold ``above`` (else any lower
+bound of it larger than ``above``: :func:`bondpbc.search.neldermead.nelder_mead`).  Its
+blocks run shortest first (:attr:`~bondpbc.search.evaluate.Evaluator.stages`) and every
+:data:`CHUNK` steps the sums and peaks reached so far go through
+:func:`bondpbc.search._score.penalised_raw`: a lower bound of the cost, since every raw
+quantity only grows with the steps (sums of non-negative terms, running peaks, the last
+step above the settling band), every metric grows with its raw value and the cost with
+every metric (a ``min`` limit is read on the finished scenarios only).  The candidate
+stops once the bound exceeds ``above``.  A finished scenario's sums are the same
+arithmetic however the steps are chunked, so a batch (``above = inf``) and an optimiser's
+run give the same bits.  A function called from a fast-math kernel is compiled with the
+caller's flags unless it sets its own: ``penalised_raw`` sets ``fastmath=False``, so the
+cost has the bits it has when it is called alone.
+
 Examples
 --------
 >>> import numpy as np
@@ -40,13 +56,16 @@ from typing import Any
 import numba
 import numpy as np
 
+from bondpbc.search._score import penalised_raw
 from bondpbc.sim.linear import expm_pade13
 
-__all__ = ["W", "lane_kernel", "lane_layout"]
+__all__ = ["CHUNK", "W", "lane_kernel", "lane_layout"]
 
 _FM = {"contract", "reassoc", "arcp", "nsz"}
 #: lanes per block (one AVX-512 register of doubles; two AVX2 ones)
 W = 8
+#: steps between two bounds of the optimisers' cost (a bound costs a few steps of a block)
+CHUNK = 256
 
 # rows of the work array: every row is W values (one per lane), ``W * row + lane``
 _X = 0  # 5: state and stroke
@@ -248,28 +267,55 @@ def _saturated(
             wa[W * (_X + i) + j] = acc
 
 
+@numba.njit(cache=True, boundscheck=False)
+def _publish(wa: np.ndarray, order: np.ndarray, b: int, dt: float, raw: np.ndarray, c: int) -> None:
+    """Block ``b``'s sums and peaks so far into ``raw[c]`` (its scenarios' rows)."""
+    for j in range(W):
+        s = order[b, j]
+        if s < 0:
+            continue
+        q = W * _ACC + j
+        for i in range(14):
+            raw[c, s, i] = wa[q + W * i]
+        raw[c, s, 12] = wa[q + W * 12] * dt
+
+
 @numba.njit(cache=True, fastmath=_FM, boundscheck=False)
 def lane_kernel(
     acl: np.ndarray,  # (C, 6, 6): [[A + Bu K, 0, Bv], [K, 0, 0], [0, 0, 0]] * dt
     gains: np.ndarray,  # (C, 4) law rows
-    phi_ol: np.ndarray,  # (5, 5) open loop + stroke
-    gu_ol: np.ndarray,  # (5,)
-    gv_ol: np.ndarray,  # (5,)
-    arow: np.ndarray,  # (4,) body acceleration row of A / M
-    order: np.ndarray,  # (B, W) scenario of each lane (-1: padding)
-    steps: np.ndarray,  # (B, W) steps of each lane, descending (-1: padding)
-    vin: np.ndarray,  # (B, longest + 1, W) road velocity per block, step and lane
-    wk: np.ndarray,  # (5, 4) complex: lam, b0, b1, c, d of the modal Wk filter
-    consts: np.ndarray,  # 1/M, kt/static, k, lo, hi, dt
-    out: np.ndarray,  # (C, S, 14): the raw quantities of evaluate._RAW
-) -> None:
-    """Fill ``out`` with every scenario's raw sums and peaks for every candidate.
+    plant: Any,  # (phi_ol (5, 5) open loop + stroke, gu_ol (5,), gv_ol (5,), arow (4,)
+    #              body acceleration row of A / M, consts: 1/M, kt/static, k, lo, hi, dt)
+    lanes: Any,  # (order (B, W) scenario of each lane, -1: padding; steps (B, W) of each
+    #              lane, descending; vin (B, longest + 1, W); wk (5, 4) complex: lam, b0,
+    #              b1, c, d of the modal Wk filter)
+    stages: Any,  # (blocks (G,) in run order, done (G + 1, S): finished before each, all)
+    score: Any,  # penalised_raw's (T, prim, prim_idx, cons, limits, ptr, idx)
+    f: float,  # the primary objective when given (NaN: from the simulation)
+    zeta: float,  # the certificate's smallest damping ratio
+    penalty: float,
+    above: float,  # a bound above this is answer enough
+    chunk: int,  # steps between two bounds
+    out: np.ndarray,  # (C, S, 14) zeros: the raw quantities of evaluate._RAW
+) -> np.ndarray:
+    """Every candidate's raw sums and peaks into ``out``; ``(C,)`` their penalised costs.
+
+    A candidate's blocks run in the order of ``stages``; every ``chunk`` steps (and at
+    each block's end) its sums and peaks so far are written to ``out`` and
+    :func:`bondpbc.search._score.penalised_raw` of them taken: a lower bound of its cost
+    (see the module's docstring); once the bound exceeds ``above`` the candidate stops
+    there (its cost: that bound; its sums: partial).  ``above = inf``: every scenario
+    is run to its end and the cost is exact.
 
     Examples
     --------
     >>> lane_kernel.__name__
     'lane_kernel'
     """
+    phi_ol, gu_ol, gv_ol, arow, consts = plant
+    order, steps, vin, wk = lanes
+    blocks, done = stages
+    T, prim, prim_idx, cons, limits, ptr, idx = score
     lo, hi, dt = consts[3], consts[4], consts[5]
     sc = (wk[4, 0].real, consts[0], consts[1], consts[2], lo, hi)
     wm = (
@@ -278,8 +324,8 @@ def lane_kernel(
         _wk_mode(wk, 2),
         _wk_mode(wk, 3),
     )
-    B = order.shape[0]
     wa = np.zeros(W * _ROWS)
+    costs = np.empty(acl.shape[0])
     for c in range(acl.shape[0]):
         e = expm_pade13(acl[c])
         p = (
@@ -291,22 +337,31 @@ def lane_kernel(
         )
         g = gains[c]
         kr = (g[0], g[1], g[2], g[3], arow[0], arow[1], arow[2], arow[3])
-        for b in range(B):
+        v = 0.0
+        for stage in range(blocks.shape[0]):
+            b = blocks[stage]
             wa[:] = 0.0
             for j in range(W):
                 wa[W * _END + j] = float(steps[b, j])
             nk = steps[b, 0]
             nl = _live(order, b)
-            for k in range(nk + 1):
-                for j in range(W):
-                    wa[W * _D + j] = vin[b, k, j]
-                if _lanes(wa, k, nl, p, kr, wm, sc) > 0:
-                    _saturated(wa, k, phi_ol, gu_ol, gv_ol, lo, hi)
-            for j in range(W):
-                s = order[b, j]
-                if s < 0:
-                    continue
-                q = W * _ACC + j
-                for i in range(14):
-                    out[c, s, i] = wa[q + W * i]
-                out[c, s, 12] = wa[q + W * 12] * dt
+            k = 0
+            while k <= nk:
+                stop = min(k + chunk, nk + 1)
+                while k < stop:
+                    for j in range(W):
+                        wa[W * _D + j] = vin[b, k, j]
+                    if _lanes(wa, k, nl, p, kr, wm, sc) > 0:
+                        _saturated(wa, k, phi_ol, gu_ol, gv_ol, lo, hi)
+                    k += 1
+                _publish(wa, order, b, dt, out, c)
+                mask = done[stage + 1] if k > nk else done[stage]
+                v = penalised_raw(
+                    out, c, dt, T, mask, f, prim, prim_idx, cons, limits, ptr, idx, zeta, penalty
+                )
+                if v > above:
+                    break
+            if v > above:
+                break
+        costs[c] = v
+    return costs

@@ -44,7 +44,7 @@ import scipy.linalg
 
 from bondpbc.errors import SimulationError
 from bondpbc.search._inputs import _cached_input, _wk_modal, scenario_input
-from bondpbc.search._qc_lanes import lane_kernel, lane_layout
+from bondpbc.search._qc_lanes import CHUNK, lane_kernel, lane_layout
 from bondpbc.search.problem import METRICS, Bump, Road, Scenario
 
 __all__ = ["METRICS", "Evaluator", "raw_column", "scenario_input"]
@@ -67,6 +67,9 @@ _RAW = (
     "settle",
     "ss_wk",
 )
+
+#: a chunk longer than any scenario: a batch's run bounds nothing before a block's end
+_WHOLE = 2**62
 
 #: metric -> (``"rms"`` of a sum of squares or ``"raw"``, its column of _RAW), in order
 _FROM_RAW = {
@@ -355,11 +358,25 @@ class Evaluator:
         phi_ol, gu_ol, gv_ol, arow, consts, _ = self._fixed
         acl = np.ascontiguousarray(self.augmented(K))
         if how == "lanes":
-            order, steps, lanes = self._lanes
-            if blocks is not None:
-                order, steps, lanes = order[blocks], steps[blocks], lanes[blocks]
+            stages = self._stage_arrays
+            if blocks is not None:  # those blocks only (the masks: unread, no threshold)
+                ran = np.arange(self._lanes[0].shape[0], dtype=np.int64)[blocks]
+                done = np.zeros((ran.size + 1, len(self.scenarios)), dtype=bool)
+                ran.flags.writeable = done.flags.writeable = False  # the batch's types
+                stages = (ran, done)
             lane_kernel(
-                acl, K, phi_ol, gu_ol, gv_ol, arow, order, steps, lanes, self.wk, consts, raw
+                acl,
+                K,
+                (phi_ol, gu_ol, gv_ol, arow, consts),
+                (*self._lanes, self.wk),
+                stages,
+                self._no_score,
+                math.nan,
+                0.0,
+                0.0,
+                math.inf,
+                _WHOLE,
+                raw,
             )
             return
         if how == "fixed":
@@ -418,8 +435,8 @@ class Evaluator:
         """One gain row's penalised cost if at most ``above``, else a bound above ``above``.
 
         The lane kernel's run of :attr:`stages` in one compiled call
-        (:func:`bondpbc.search._staged.staged_cost`), bounded every
-        :data:`bondpbc.search._staged.CHUNK` steps by
+        (:func:`bondpbc.search._qc_lanes.lane_kernel` with a threshold), bounded every
+        :data:`bondpbc.search._qc_lanes.CHUNK` steps by
         :func:`bondpbc.search._score.penalised_raw` of the sums so far and stopped once
         the bound exceeds ``above``.  ``score`` is that function's ``(T, prim, prim_idx,
         cons, limits, ptr, idx)``; ``f`` the primary objective when given (NaN: from the
@@ -437,13 +454,11 @@ class Evaluator:
         >>> bool(v == ev.evaluate(np.zeros((1, 4)))["peak_body_velocity"][0, 0])
         True
         """
-        from bondpbc.search._staged import CHUNK, staged_cost
-
         K = np.ascontiguousarray(np.atleast_2d(np.asarray(gains, dtype=float)))
         phi_ol, gu_ol, gv_ol, arow, consts, _ = self._fixed
         raw = np.zeros((1, len(self.scenarios), len(_RAW)))
         return float(
-            staged_cost(
+            lane_kernel(
                 self.augmented(K),
                 K,
                 (phi_ol, gu_ol, gv_ol, arow, consts),
@@ -456,7 +471,22 @@ class Evaluator:
                 float(above),
                 CHUNK,
                 raw,
-            )
+            )[0]
+        )
+
+    @cached_property
+    def _no_score(self) -> tuple[np.ndarray, ...]:
+        """A penalised cost for a batch's run (no limits; the cost itself unread): the
+        argument types of :meth:`lazy_penalised`'s, so one compiled kernel serves both."""
+        one = np.zeros(1, dtype=np.int64)
+        return (
+            self.durations,
+            np.zeros(3, dtype=np.int64),
+            one,
+            np.zeros((0, 3), dtype=np.int64),
+            np.zeros(0),
+            one.copy(),
+            np.zeros(0, dtype=np.int64),
         )
 
     def evaluate_staged(

@@ -216,7 +216,7 @@ class _Runner:
         given (it needs no simulation) with no penalty; then the local evaluator's
         simulation (:meth:`bondpbc.search.evaluate.Evaluator.lazy_penalised`: its
         stages, shortest first, in one compiled call), bounded every
-        :data:`bondpbc.search._staged.CHUNK` steps by
+        :data:`bondpbc.search._qc_lanes.CHUNK` steps by
         :func:`bondpbc.search._score.penalised_raw` of the sums and peaks so far (a
         lower bound; with every scenario finished, :meth:`penalised` of :meth:`score`,
         to the bit) and stopped as soon as the bound exceeds ``above``.  Without a local
