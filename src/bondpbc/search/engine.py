@@ -174,7 +174,15 @@ def warm(problem: DesignProblem | str, kernels: bool = True) -> float:
     thesis_family(prob)
     if "h2_optimal" in kinds:  # its code paths (the start itself: in the search)
         output_norms(h2_comfort_problem(prob.parameter_set), K)
-        import cvxpy  # noqa: F401  (the start's LMI: ~0.2 CPU s an import, once, not per worker)
+        import cvxpy  # (the start's LMI: ~0.2 CPU s an import, once, not per worker)
+
+        # cvxpy's first solve in a process sets up its machinery (~0.1 CPU s): paid here
+        # on a 2 x 2 SDP of its own, once, not in every worker (no state that a later
+        # problem's numbers depend on: the H2 starts' gains are the same bits)
+        from bondpbc.designs._cvx import solve_sdp
+
+        X = cvxpy.Variable((2, 2), symmetric=True)
+        solve_sdp(cvxpy.Problem(cvxpy.Minimize(cvxpy.trace(X)), [X >> 0, X[0, 0] >= 1]), None)
     return time.process_time() - t0
 
 
