@@ -46,6 +46,7 @@ from dataclasses import replace
 
 import numpy as np
 
+from bondpbc._gc import no_gc
 from bondpbc.errors import ParameterError
 from bondpbc.search.evaluate import Evaluator
 from bondpbc.search.families import (
@@ -174,7 +175,15 @@ def warm(problem: DesignProblem | str, kernels: bool = True) -> float:
     thesis_family(prob)
     if "h2_optimal" in kinds:  # its code paths (the start itself: in the search)
         output_norms(h2_comfort_problem(prob.parameter_set), K)
-        import cvxpy  # noqa: F401  (the start's LMI: ~0.2 CPU s an import, once, not per worker)
+        import cvxpy  # (the start's LMI: ~0.2 CPU s an import, once, not per worker)
+
+        # cvxpy's first solve in a process sets up its machinery (~0.1 CPU s): paid here
+        # on a 2 x 2 SDP of its own, once, not in every worker (no state that a later
+        # problem's numbers depend on: the H2 starts' gains are the same bits)
+        from bondpbc.designs._cvx import solve_sdp
+
+        X = cvxpy.Variable((2, 2), symmetric=True)
+        solve_sdp(cvxpy.Problem(cvxpy.Minimize(cvxpy.trace(X)), [X >> 0, X[0, 0] >= 1]), None)
     return time.process_time() - t0
 
 
@@ -264,11 +273,14 @@ def run_search(
         rng = np.random.default_rng(prob.seed)
         from bondpbc.search._progress import bar
 
-        with bar(len(prob.generators), "generators", progress) as pb:
+        # the collector paused: a search leaves no cyclic garbage (none to collect after
+        # a bundled search), and in a forked worker (the report's search tasks) each
+        # full collection would walk the whole inherited heap (~0.14 CPU s a search)
+        with no_gc(), bar(len(prob.generators), "generators", progress) as pb:
             for g in prob.generators:
                 GENERATORS[g.kind](runner, g, rng)
                 pb.update(1)
-        baselines = _baselines(runner, ev)
+            baselines = _baselines(runner, ev)
     finally:
         if client is not None:
             from bondpbc.search.distributed import close

@@ -44,7 +44,7 @@ import scipy.linalg
 
 from bondpbc.errors import SimulationError
 from bondpbc.search._inputs import _cached_input, _wk_modal, scenario_input
-from bondpbc.search._qc_lanes import lane_kernel, lane_layout
+from bondpbc.search._qc_lanes import CHUNK, lane_kernel, lane_layout
 from bondpbc.search.problem import METRICS, Bump, Road, Scenario
 
 __all__ = ["METRICS", "Evaluator", "raw_column", "scenario_input"]
@@ -67,6 +67,9 @@ _RAW = (
     "settle",
     "ss_wk",
 )
+
+#: a chunk longer than any scenario: a batch's run bounds nothing before a block's end
+_WHOLE = 2**62
 
 #: metric -> (``"rms"`` of a sum of squares or ``"raw"``, its column of _RAW), in order
 _FROM_RAW = {
@@ -355,11 +358,25 @@ class Evaluator:
         phi_ol, gu_ol, gv_ol, arow, consts, _ = self._fixed
         acl = np.ascontiguousarray(self.augmented(K))
         if how == "lanes":
-            order, steps, lanes = self._lanes
-            if blocks is not None:
-                order, steps, lanes = order[blocks], steps[blocks], lanes[blocks]
+            stages = self._stage_arrays
+            if blocks is not None:  # those blocks only (the masks: unread, no threshold)
+                ran = np.arange(self._lanes[0].shape[0], dtype=np.int64)[blocks]
+                done = np.zeros((ran.size + 1, len(self.scenarios)), dtype=bool)
+                ran.flags.writeable = done.flags.writeable = False  # the batch's types
+                stages = (ran, done)
             lane_kernel(
-                acl, K, phi_ol, gu_ol, gv_ol, arow, order, steps, lanes, self.wk, consts, raw
+                acl,
+                K,
+                (phi_ol, gu_ol, gv_ol, arow, consts),
+                (*self._lanes, self.wk),
+                stages,
+                self._no_score,
+                math.nan,
+                0.0,
+                0.0,
+                math.inf,
+                _WHOLE,
+                raw,
             )
             return
         if how == "fixed":
@@ -393,6 +410,84 @@ class Evaluator:
             done.flags.writeable = False
             out.append((slice(b, b + 1), done))
         return tuple(out)
+
+    @cached_property
+    def _stage_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """:attr:`stages` as arrays: the blocks in run order, ``(G + 1, S)`` done masks
+        (row ``g``: the scenarios finished before stage ``g``; the last row: all)."""
+        blocks = np.array([blk.start for blk, _ in self.stages], dtype=np.int64)
+        done = np.zeros((len(self.stages) + 1, len(self.scenarios)), dtype=bool)
+        for g, (_, d) in enumerate(self.stages):
+            done[g + 1] = d
+        blocks.flags.writeable = False
+        done.flags.writeable = False
+        return blocks, done
+
+    def lazy_penalised(
+        self,
+        gains: np.ndarray,
+        score: tuple[np.ndarray, ...],
+        f: float,
+        zeta: float,
+        penalty: float,
+        above: float = math.inf,
+    ) -> float:
+        """One gain row's penalised cost if at most ``above``, else a bound above ``above``.
+
+        The lane kernel's run of :attr:`stages` in one compiled call
+        (:func:`bondpbc.search._qc_lanes.lane_kernel` with a threshold), bounded every
+        :data:`bondpbc.search._qc_lanes.CHUNK` steps by
+        :func:`bondpbc.search._score.penalised_raw` of the sums so far and stopped once
+        the bound exceeds ``above``.  ``score`` is that function's ``(T, prim, prim_idx,
+        cons, limits, ptr, idx)``; ``f`` the primary objective when given (NaN: from the
+        simulation), ``zeta`` the smallest damping ratio.  Quarter-car gains only
+        (:meth:`lanes_for`).
+
+        Examples
+        --------
+        >>> from bondpbc.search.problem import Bump
+        >>> ev = Evaluator.for_plant("quarter_car", (Bump("b", 0.05, 1.0, 2.0, 1.0),), 0.01)
+        >>> one = np.zeros(1, dtype=np.int64)
+        >>> spec = (ev.durations, np.array([0, 0, 0]), np.zeros(1, np.int64),
+        ...         np.zeros((0, 3), np.int64), np.zeros(0), one, np.zeros(0, np.int64))
+        >>> v = ev.lazy_penalised(np.zeros((1, 4)), spec, math.nan, 0.0, 10.0)
+        >>> bool(v == ev.evaluate(np.zeros((1, 4)))["peak_body_velocity"][0, 0])
+        True
+        """
+        K = np.ascontiguousarray(np.atleast_2d(np.asarray(gains, dtype=float)))
+        phi_ol, gu_ol, gv_ol, arow, consts, _ = self._fixed
+        raw = np.zeros((1, len(self.scenarios), len(_RAW)))
+        return float(
+            lane_kernel(
+                self.augmented(K),
+                K,
+                (phi_ol, gu_ol, gv_ol, arow, consts),
+                (*self._lanes, self.wk),
+                self._stage_arrays,
+                score,
+                float(f),
+                float(zeta),
+                float(penalty),
+                float(above),
+                CHUNK,
+                raw,
+            )[0]
+        )
+
+    @cached_property
+    def _no_score(self) -> tuple[np.ndarray, ...]:
+        """A penalised cost for a batch's run (no limits; the cost itself unread): the
+        argument types of :meth:`lazy_penalised`'s, so one compiled kernel serves both."""
+        one = np.zeros(1, dtype=np.int64)
+        return (
+            self.durations,
+            np.zeros(3, dtype=np.int64),
+            one,
+            np.zeros((0, 3), dtype=np.int64),
+            np.zeros(0),
+            one.copy(),
+            np.zeros(0, dtype=np.int64),
+        )
 
     def evaluate_staged(
         self, gains: np.ndarray, names: frozenset[str] | None = None
