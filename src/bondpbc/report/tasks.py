@@ -33,7 +33,7 @@ from multiprocessing.connection import Connection, wait
 from types import TracebackType
 from typing import Any
 
-from bondpbc._fork import available_cpus, fresh_tqdm_locks
+from bondpbc._fork import available_cpus, freeze_heap, fresh_tqdm_locks, unfreeze_heap
 
 __all__ = ["Task", "TaskOutcome", "TaskPool", "available_cpus"]
 
@@ -354,6 +354,7 @@ class TaskPool:
             r.proc.join(5)
             r.conn.close()
         self._running.clear()
+        unfreeze_heap()  # frozen before each fork (_start)
 
     # -------------------------------------------------------------- internals
     def _start(self, task: Task) -> None:
@@ -363,6 +364,7 @@ class TaskPool:
         ctx = mp.get_context("fork")
         recv, send = ctx.Pipe(duplex=False)
         proc = ctx.Process(target=_child, args=(task, send), daemon=True)
+        freeze_heap()  # the heap so far: not walked by the collector here or in the child
         proc.start()
         send.close()
         self._running[task.name] = _Running(task, proc, recv, time.perf_counter())
