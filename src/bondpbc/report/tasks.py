@@ -174,6 +174,7 @@ class TaskPool:
         self._names: set[str] = set()
 
     def __enter__(self) -> TaskPool:
+        freeze_heap()  # and again before each fork (_start); unfrozen by close
         return self
 
     def __exit__(
