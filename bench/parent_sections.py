@@ -12,8 +12,11 @@ so that two trees can be compared run for run::
     PYTHONPATH=/path/to/tree/src python bench/parent_sections.py --profile "traction runs"
 
 ``--profile SECTION`` writes ``SECTION.prof`` (cProfile with a CPU clock) beside the
-working directory.  ``traction_bound``: the run of the engine's ``lugre_thesis_bound``
-law on the full wheel model (its design computed first, outside the clock).
+working directory.  The heap is frozen for the cyclic collector after the imports, as the
+report's task pool does when it opens (``bondpbc._fork.freeze_heap``; a tree without it
+runs unfrozen, ``heap_frozen`` says which); ``--no-freeze`` leaves it unfrozen.
+``traction_bound``: the run of the engine's ``lugre_thesis_bound`` law on the full wheel
+model (its design computed first, outside the clock).
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ threadpool_limits(limits=1, user_api="blas")
 
 import numpy as np  # noqa: E402
 
+from bondpbc import _fork  # noqa: E402
 from bondpbc.cases import traction  # noqa: E402
 from bondpbc.report import baselines as bl  # noqa: E402
 from bondpbc.report import reproduce as rep  # noqa: E402
@@ -50,8 +54,13 @@ def _digest(obj: Any) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--profile", default="", help="a section name to profile")
+    ap.add_argument("--no-freeze", action="store_true", help="leave the heap unfrozen")
     args = ap.parse_args()
     out: dict[str, Any] = {"import": round(time.process_time() - T0, 3)}
+    freeze = None if args.no_freeze else getattr(_fork, "freeze_heap", None)
+    if freeze is not None:
+        freeze()  # as the report's TaskPool does when it opens
+    out["heap_frozen"] = freeze is not None
 
     def section(name: str, fn: Callable[[], Any]) -> Any:
         pr = cProfile.Profile(time.process_time) if name == args.profile else None
