@@ -47,3 +47,20 @@ def test_objects_made_after_a_freeze_are_collected() -> None:
         assert gc.collect() >= 2  # the cycle made after the freeze is found and freed
     finally:
         unfreeze_heap()
+
+
+def test_a_pool_leaves_a_freeze_it_did_not_start() -> None:
+    unfreeze_heap()
+    assert freeze_heap()  # the caller's own freeze
+    try:
+        with TaskPool(workers=1) as pool:
+            pool.submit(Task("w", len, ("ab",)))
+            assert pool.result("w").value == 2
+        assert gc.get_freeze_count() > 0  # still the caller's
+    finally:
+        unfreeze_heap()
+    with TaskPool(workers=1):  # this one starts the freeze ...
+        with TaskPool(workers=1):
+            pass
+        assert gc.get_freeze_count() > 0  # ... and the inner pool does not end it
+    assert gc.get_freeze_count() == 0

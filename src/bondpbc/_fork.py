@@ -55,8 +55,10 @@ def fresh_tqdm_locks() -> None:  # pragma: no cover - child process
         std.tqdm.monitor_interval = 0  # no monitor thread in a short-lived worker
 
 
-def freeze_heap() -> None:
-    """Move every object alive now out of the cyclic collector's reach (``gc.freeze``).
+def freeze_heap() -> bool:
+    """Move every object alive now out of the cyclic collector's reach (``gc.freeze``);
+    whether nothing was frozen before (then the caller ends the freeze, with
+    :func:`unfreeze_heap`, when it is done forking).
 
     Called by a parent just before it forks a worker.  A collection of the oldest
     generation visits every tracked object: in a report process (modules, sympy caches, the
@@ -66,18 +68,20 @@ def freeze_heap() -> None:
     warm ``bondpbc reproduce`` across its processes, 0.4 with the heap frozen before each
     fork).  These objects live as long as the run anyway; what is made later is collected
     as usual.  Python's documentation recommends this before ``fork`` (``gc.freeze``).
-    :func:`unfreeze_heap` gives them back to the collector.
 
     Examples
     --------
-    >>> freeze_heap()
+    >>> freeze_heap(), freeze_heap()  # the second call finds the heap frozen already
+    (True, False)
     >>> gc.get_freeze_count() > 0
     True
     >>> unfreeze_heap()
     >>> gc.get_freeze_count()
     0
     """
+    first = gc.get_freeze_count() == 0
     gc.freeze()
+    return first
 
 
 def unfreeze_heap() -> None:

@@ -172,9 +172,11 @@ class TaskPool:
         self._running: dict[str, _Running] = {}
         self._done: dict[str, TaskOutcome] = {}
         self._names: set[str] = set()
+        #: this pool froze the heap first (bondpbc._fork.freeze_heap): close unfreezes it
+        self._froze = False
 
     def __enter__(self) -> TaskPool:
-        freeze_heap()  # and again before each fork (_start); unfrozen by close
+        self._froze |= freeze_heap()  # and again before each fork (_start)
         return self
 
     def __exit__(
@@ -355,7 +357,9 @@ class TaskPool:
             r.proc.join(5)
             r.conn.close()
         self._running.clear()
-        unfreeze_heap()  # frozen before each fork (_start)
+        if self._froze:  # frozen by this pool (not by a caller or an outer pool)
+            unfreeze_heap()
+            self._froze = False
 
     # -------------------------------------------------------------- internals
     def _start(self, task: Task) -> None:
@@ -365,7 +369,7 @@ class TaskPool:
         ctx = mp.get_context("fork")
         recv, send = ctx.Pipe(duplex=False)
         proc = ctx.Process(target=_child, args=(task, send), daemon=True)
-        freeze_heap()  # the heap so far: not walked by the collector here or in the child
+        self._froze |= freeze_heap()  # the heap so far: not walked here or in the child
         proc.start()
         send.close()
         self._running[task.name] = _Running(task, proc, recv, time.perf_counter())
