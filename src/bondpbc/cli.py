@@ -88,8 +88,13 @@ def _cmd_design(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from bondpbc.report.design_search import SEARCH_PROBLEMS
-    from bondpbc.report.reproduce import reproduce
+    from bondpbc._fork import freeze_heap
+    from bondpbc._gc import no_gc
+
+    with no_gc():  # the imports' collections walk what they build: 0.1 CPU s (measured)
+        from bondpbc.report.design_search import SEARCH_PROBLEMS
+        from bondpbc.report.reproduce import reproduce
+    freeze_heap()  # what they built lives as long as the run (bondpbc._fork.freeze_heap)
 
     progress = args.progress or sys.stderr.isatty()
     search = () if args.no_search else SEARCH_PROBLEMS
