@@ -7,7 +7,7 @@ import gc
 
 import pytest
 
-from bondpbc._fork import freeze_heap, unfreeze_heap
+from bondpbc._fork import freeze_heap, heap_frozen, unfreeze_heap
 from bondpbc.report.tasks import Task, TaskPool
 
 
@@ -51,7 +51,8 @@ def test_objects_made_after_a_freeze_are_collected() -> None:
 
 def test_a_pool_leaves_a_freeze_it_did_not_start() -> None:
     unfreeze_heap()
-    assert freeze_heap()  # the caller's own freeze
+    freeze_heap()  # the caller's own freeze
+    assert heap_frozen()
     try:
         with TaskPool(workers=1) as pool:
             pool.submit(Task("w", len, ("ab",)))

@@ -14,7 +14,13 @@ import gc
 import os
 import sys
 
-__all__ = ["available_cpus", "freeze_heap", "fresh_tqdm_locks", "unfreeze_heap"]
+__all__ = [
+    "available_cpus",
+    "freeze_heap",
+    "fresh_tqdm_locks",
+    "heap_frozen",
+    "unfreeze_heap",
+]
 
 
 def available_cpus() -> int:
@@ -55,33 +61,42 @@ def fresh_tqdm_locks() -> None:  # pragma: no cover - child process
         std.tqdm.monitor_interval = 0  # no monitor thread in a short-lived worker
 
 
-def freeze_heap() -> bool:
-    """Move every object alive now out of the cyclic collector's reach (``gc.freeze``);
-    whether nothing was frozen before (then the caller ends the freeze, with
-    :func:`unfreeze_heap`, when it is done forking).
+def freeze_heap() -> None:
+    """Move every object alive now out of the cyclic collector's reach (``gc.freeze``).
 
     Called by a parent just before it forks a worker.  A collection of the oldest
     generation visits every tracked object: in a report process (modules, sympy caches, the
     preloaded designs and search structures) that is 0.15-0.2 CPU s each time, in the
     parent and again in every forked worker, which also writes to each object's header and
-    so copies every page of the inherited heap (measured: 1.7 CPU s of collection over a
-    warm ``bondpbc reproduce`` across its processes, 0.4 with the heap frozen before each
+    so copies every page of the inherited heap (measured: 1.5 CPU s of collection over a
+    warm ``bondpbc reproduce`` across its processes, 0.3 with the heap frozen before each
     fork).  These objects live as long as the run anyway; what is made later is collected
     as usual.  Python's documentation recommends this before ``fork`` (``gc.freeze``).
+    Constant time; :func:`unfreeze_heap` gives the objects back to the collector.
 
     Examples
     --------
-    >>> freeze_heap(), freeze_heap()  # the second call finds the heap frozen already
-    (True, False)
-    >>> gc.get_freeze_count() > 0
+    >>> freeze_heap()
+    >>> heap_frozen()
     True
     >>> unfreeze_heap()
-    >>> gc.get_freeze_count()
-    0
+    >>> heap_frozen()
+    False
     """
-    first = gc.get_freeze_count() == 0
     gc.freeze()
-    return first
+
+
+def heap_frozen() -> bool:
+    """Whether any object is frozen (``gc.get_freeze_count() > 0``: it walks the frozen
+    objects, milliseconds for a large heap; ask once, not per fork).
+
+    Examples
+    --------
+    >>> unfreeze_heap()
+    >>> heap_frozen()
+    False
+    """
+    return gc.get_freeze_count() > 0
 
 
 def unfreeze_heap() -> None:

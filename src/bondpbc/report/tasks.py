@@ -9,7 +9,9 @@ with :meth:`TaskPool.result`.  A task may have its own time limit, counted from 
 a child still running then is terminated by its handle and reported as ``"timeout"``.
 Children ignore Ctrl-C (it reaches the whole process group); the pool terminates every
 child it started when it is left, normally or not.  Where ``fork`` is not available the
-tasks run in the parent, one after the other (no time limit).
+tasks run in the parent, one after the other (no time limit).  While the pool is open the
+heap is frozen for the cyclic collector (:func:`bondpbc._fork.freeze_heap`, again before
+each fork), so that neither the parent nor a child walks the inherited objects.
 
 Examples
 --------
@@ -33,7 +35,13 @@ from multiprocessing.connection import Connection, wait
 from types import TracebackType
 from typing import Any
 
-from bondpbc._fork import available_cpus, freeze_heap, fresh_tqdm_locks, unfreeze_heap
+from bondpbc._fork import (
+    available_cpus,
+    freeze_heap,
+    fresh_tqdm_locks,
+    heap_frozen,
+    unfreeze_heap,
+)
 
 __all__ = ["Task", "TaskOutcome", "TaskPool", "available_cpus"]
 
@@ -172,11 +180,11 @@ class TaskPool:
         self._running: dict[str, _Running] = {}
         self._done: dict[str, TaskOutcome] = {}
         self._names: set[str] = set()
-        #: this pool froze the heap first (bondpbc._fork.freeze_heap): close unfreezes it
-        self._froze = False
+        #: whether this pool started the heap's freeze (_freeze): close then ends it
+        self._froze: bool | None = None
 
     def __enter__(self) -> TaskPool:
-        self._froze |= freeze_heap()  # and again before each fork (_start)
+        self._freeze()  # and again before each fork (_start)
         return self
 
     def __exit__(
@@ -359,7 +367,7 @@ class TaskPool:
         self._running.clear()
         if self._froze:  # frozen by this pool (not by a caller or an outer pool)
             unfreeze_heap()
-            self._froze = False
+        self._froze = None
 
     # -------------------------------------------------------------- internals
     def _start(self, task: Task) -> None:
@@ -369,10 +377,17 @@ class TaskPool:
         ctx = mp.get_context("fork")
         recv, send = ctx.Pipe(duplex=False)
         proc = ctx.Process(target=_child, args=(task, send), daemon=True)
-        self._froze |= freeze_heap()  # the heap so far: not walked here or in the child
+        self._freeze()  # the heap so far: not walked by the collector here or in the child
         proc.start()
         send.close()
         self._running[task.name] = _Running(task, proc, recv, time.perf_counter())
+
+    def _freeze(self) -> None:
+        """The heap frozen (:func:`bondpbc._fork.freeze_heap`); the first time, whether it
+        was frozen already (by a caller or an outer pool: then not unfrozen by close)."""
+        if self._froze is None:
+            self._froze = not heap_frozen()
+        freeze_heap()
 
     def _finish(
         self, name: str, status: str, value: Any = None, message: str = "", cpu: float = 0.0
