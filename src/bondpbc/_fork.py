@@ -19,6 +19,7 @@ __all__ = [
     "freeze_heap",
     "fresh_tqdm_locks",
     "heap_frozen",
+    "pool_worker_init",
     "unfreeze_heap",
 ]
 
@@ -59,6 +60,34 @@ def fresh_tqdm_locks() -> None:  # pragma: no cover - child process
         std.TqdmDefaultWriteLock.th_lock = threading.RLock()
         std.tqdm.set_lock(std.TqdmDefaultWriteLock())
         std.tqdm.monitor_interval = 0  # no monitor thread in a short-lived worker
+
+
+def pool_worker_init() -> None:  # pragma: no cover - child process
+    """Initializer of a ``multiprocessing`` pool's forked workers: SIGTERM back to its
+    default action, and tqdm locks of the worker's own (:func:`fresh_tqdm_locks`).
+
+    A forked worker inherits the parent's Python-level SIGTERM handler (the report's
+    folder sets one: SIGTERM -> ``SystemExit``).  ``Pool.terminate`` (``with Pool(...)``
+    ends with it) stops idle workers with SIGTERM; a Python handler runs only when the
+    worker's main thread next checks for signals, and a worker that was about to block on
+    the task queue's lock when the signal came does not: it waits on the lock for ever and
+    the parent's ``join`` with it (seen once: ``bondpbc reproduce`` stuck in
+    ``derive_structures``'s pool, one idle worker alive in ``SemLock.__enter__`` 10 minutes
+    after the pool's SIGTERM; a SIGTERM sent by hand then ended it).  With the default
+    action the kernel ends the worker whatever it is doing.  The report's own workers
+    do the same (:mod:`bondpbc.report.tasks`).
+
+    Examples
+    --------
+    >>> import multiprocessing as mp, signal
+    >>> with mp.get_context("fork").Pool(1, initializer=pool_worker_init) as pool:
+    ...     pool.apply(signal.getsignal, (signal.SIGTERM,)) == signal.SIG_DFL
+    True
+    """
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    fresh_tqdm_locks()
 
 
 def freeze_heap() -> None:

@@ -88,17 +88,16 @@ def _cmd_design(args: argparse.Namespace) -> int:
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from bondpbc._fork import freeze_heap
-    from bondpbc._gc import no_gc
+    from bondpbc._gc import long_run, no_gc
 
     with no_gc():  # the imports' collections walk what they build: 0.1 CPU s (measured)
         from bondpbc.report.design_search import SEARCH_PROBLEMS
         from bondpbc.report.reproduce import reproduce
-    freeze_heap()  # what they built lives as long as the run (bondpbc._fork.freeze_heap)
 
     progress = args.progress or sys.stderr.isatty()
     search = () if args.no_search else SEARCH_PROBLEMS
-    report = reproduce(out_dir=args.out, force=args.force, progress=progress, search=search)
+    with long_run():  # the collector set for the run (bondpbc._gc.long_run), then restored
+        report = reproduce(out_dir=args.out, force=args.force, progress=progress, search=search)
     if args.json:
         print(json.dumps(report.as_dict(), indent=2))
     else:
