@@ -1,6 +1,8 @@
 """What a forked worker needs, shared by every stage that forks (report tasks, the search's
-structure derivations): the CPUs this process may use, tqdm locks of the child's own, and
-the heap frozen for the cyclic garbage collector before a fork (:func:`freeze_heap`).
+structure derivations): the CPUs this process may use, tqdm locks of the child's own, a
+``multiprocessing`` pool's worker initializer (:func:`pool_worker_init`: SIGTERM's default
+action), and the heap frozen for the cyclic garbage collector before a fork
+(:func:`freeze_heap`).
 
 Examples
 --------
