@@ -49,7 +49,7 @@ from typing import Any
 
 import sympy as sp
 
-from bondpbc._fork import available_cpus, fresh_tqdm_locks
+from bondpbc._fork import available_cpus, pool_worker_init
 from bondpbc.errors import BondPBCError
 from bondpbc.ph.system import PHSystem
 from bondpbc.search.linear_test import edits_obstruction
@@ -428,7 +428,7 @@ def derive_structures(
         ctx = mp.get_context("fork")
         _JOBS[:] = [j for _, j in jobs]
         try:
-            with ctx.Pool(min(workers, len(jobs)), initializer=fresh_tqdm_locks) as pool:
+            with ctx.Pool(min(workers, len(jobs)), initializer=pool_worker_init) as pool:
                 running = pool.map_async(_worker, range(len(jobs)), chunksize=1)
                 failed = _call(meanwhile)  # here, while the workers derive
                 done = running.get()
