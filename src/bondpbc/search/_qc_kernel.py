@@ -48,7 +48,7 @@ def fixed_kernel(
     offsets: np.ndarray,  # (S + 1,) start of each scenario in vin
     wk: np.ndarray,  # (5, 4) complex: lam, b0, b1, c, d of the modal Wk filter
     consts: np.ndarray,  # 1/M, kt/static, k, lo, hi, dt
-    out: np.ndarray,  # (C, S, 14): the raw quantities of evaluate._RAW
+    out: np.ndarray,  # (C, S, 14): the raw quantities of _raw._RAW
 ) -> None:
     """Fill ``out`` with every scenario's raw sums and peaks for every candidate.
 

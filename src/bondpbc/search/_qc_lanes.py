@@ -75,7 +75,7 @@ _AP = 18  # previous body acceleration
 _D = 19  # road velocity of this step
 _U = 20  # the law's input of this step
 _END = 21  # the lane's number of steps (as a float; -1 for padding)
-_ACC = 22  # 14: evaluate._RAW's sums and peaks (row 12: the settling step, see _lanes)
+_ACC = 22  # 14: _raw._RAW's sums and peaks (row 12: the settling step, see _lanes)
 _ROWS = 36
 
 
@@ -296,7 +296,7 @@ def lane_kernel(
     penalty: float,
     above: float,  # a bound above this is answer enough
     chunk: int,  # steps between two bounds
-    out: np.ndarray,  # (C, S, 14) zeros: the raw quantities of evaluate._RAW
+    out: np.ndarray,  # (C, S, 14) zeros: the raw quantities of _raw._RAW
 ) -> np.ndarray:
     """Every candidate's raw sums and peaks into ``out``; ``(C,)`` their penalised costs.
 

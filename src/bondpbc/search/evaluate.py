@@ -45,61 +45,14 @@ import scipy.linalg
 from bondpbc.errors import SimulationError
 from bondpbc.search._inputs import _cached_input, _wk_modal, scenario_input
 from bondpbc.search._qc_lanes import CHUNK, lane_kernel, lane_layout
+from bondpbc.search._raw import _RAW, metrics_of, raw_column
 from bondpbc.search.problem import METRICS, Bump, Road, Scenario
 
 __all__ = ["METRICS", "Evaluator", "raw_column", "scenario_input"]
 
 GRAVITY = 9.81
-# per-scenario raw quantities the kernel accumulates (column order of its output)
-_RAW = (
-    "peak_v",
-    "ss_v",
-    "peak_a",
-    "ss_a",
-    "peak_travel",
-    "ss_tyre",
-    "peak_tyre",
-    "peak_u",
-    "ss_u",
-    "peak_stroke",
-    "peak_force",
-    "peak_power",
-    "settle",
-    "ss_wk",
-)
-
 #: a chunk longer than any scenario: a batch's run bounds nothing before a block's end
 _WHOLE = 2**62
-
-#: metric -> (``"rms"`` of a sum of squares or ``"raw"``, its column of _RAW), in order
-_FROM_RAW = {
-    "wk_rms_acceleration": ("rms", _RAW.index("ss_wk")),
-    "rms_acceleration": ("rms", _RAW.index("ss_a")),
-    "peak_acceleration": ("raw", _RAW.index("peak_a")),
-    "peak_body_velocity": ("raw", _RAW.index("peak_v")),
-    "rms_body_velocity": ("rms", _RAW.index("ss_v")),
-    "settling_time": ("raw", _RAW.index("settle")),
-    "peak_travel": ("raw", _RAW.index("peak_travel")),
-    "rms_tyre_load_fraction": ("rms", _RAW.index("ss_tyre")),
-    "peak_tyre_load_fraction": ("raw", _RAW.index("peak_tyre")),
-    "peak_control": ("raw", _RAW.index("peak_u")),
-    "rms_control": ("rms", _RAW.index("ss_u")),
-    "peak_stroke": ("raw", _RAW.index("peak_stroke")),
-    "peak_force": ("raw", _RAW.index("peak_force")),
-    "peak_power": ("raw", _RAW.index("peak_power")),
-}
-
-
-def raw_column(metric: str) -> tuple[int, bool]:
-    """``(column of the kernel's raw output, whether the metric is its rms)`` of a metric.
-
-    Examples
-    --------
-    >>> raw_column("wk_rms_acceleration"), raw_column("peak_travel")
-    ((13, True), (4, False))
-    """
-    how, col = _FROM_RAW[metric]
-    return col, how == "rms"
 
 
 @dataclass(frozen=True)
@@ -527,16 +480,5 @@ class Evaluator:
         self, raw: np.ndarray, names: frozenset[str] | None = None
     ) -> dict[str, np.ndarray]:
         """Every metric (or those in ``names``) from the kernel's raw sums and peaks
-        (``(C, S, len(_RAW))``)."""
-        T = self._fixed[5]
-        bad = ~np.all(np.isfinite(raw), axis=2)
-        out_m = {}
-        for name, (what, col) in _FROM_RAW.items():
-            if names is not None and name not in names:
-                continue
-            v = raw[:, :, col].copy()  # not a view: a later stage fills raw in
-            v = np.sqrt(v * self.dt / T) if what == "rms" else v
-            if bad.any():  # a diverging run: every metric of that scenario is infinite
-                v[bad] = np.inf
-            out_m[name] = v
-        return out_m
+        (``(C, S, len(_RAW))``): :func:`bondpbc.search._raw.metrics_of`."""
+        return metrics_of(raw, self.dt, self._fixed[5], names)
