@@ -328,16 +328,23 @@ def _buf_size(n: int, nw: int, m: int, nc: int) -> int:
 _CORE_SIG = _RODAS_SIG.return_type(*_RODAS_SIG.args, types.float64[::1], types.int64[::1])
 
 
+#: whether :func:`_core` has compiled or loaded the integrator in this process
+_CORE_READY = False
+
+
 def _core() -> Any:
     """:func:`_rodas_core` compiled for :data:`_CORE_SIG` (loaded from numba's cache or
     compiled: once per install, 9 CPU s measured at load 4, 17 s for 79998c9's in the
     same minute), then closed to other argument types (``TypeError``, as an
     eager signature).  Importing this module compiles nothing: the system kernels and
     the interpreter need :data:`KERNEL_SIG` and :class:`Kernel` without the solver."""
+    global _CORE_READY
     disp = _rodas_core
-    if not disp.signatures:
-        disp.compile(_CORE_SIG)
-        disp.disable_compile()
+    if not _CORE_READY:  # asked once: numba's ``signatures`` hashes every type each time
+        if not disp.signatures:
+            disp.compile(_CORE_SIG)
+            disp.disable_compile()
+        _CORE_READY = True
     return disp
 
 
