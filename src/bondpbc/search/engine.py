@@ -63,7 +63,7 @@ from bondpbc.search.structures import default_workers
 
 __all__ = ["run_search", "warm"]
 
-from bondpbc.search.generators import GENERATORS, thesis_family
+from bondpbc.search.generators import GENERATORS, quarter_car_set, thesis_family
 from bondpbc.search.runner import _Batch, _Runner
 
 
@@ -79,10 +79,12 @@ def _baselines(r: _Runner, ev: Evaluator | None = None) -> dict[str, Candidate]:
     K, Jd, Rd, Pd = th_fam.matrices(np.array([[ps.alpha, ps.Kp]]))
     cert = certify(r.lp, K, Jd, Rd, Pd)
     sc = r.score(K, r.simulate(K))[0]  # the thesis's law is simulated although uncertified
+    where = "" if isinstance(quarter_car_set(r.problem), str) else f", on {r.problem.plant}"
     out["thesis"] = Candidate(
         name="thesis (5.10)",
         origin="thesis",
-        structure=f"law (5.10), alpha = {ps.alpha:g}, Kp = {ps.Kp:g} ({ps.source.split(':')[0]})",
+        structure=f"law (5.10), alpha = {ps.alpha:g}, Kp = {ps.Kp:g} "
+        f"({ps.source.split(':')[0]}{where})",
         params={"alpha": ps.alpha, "Kp": ps.Kp},
         certified=bool(cert.holds[0]),
         failed_check=str(cert.failed[0]),
@@ -174,7 +176,7 @@ def warm(problem: DesignProblem | str, kernels: bool = True) -> float:
     kinds = {g.kind for g in prob.generators}
     thesis_family(prob)
     if "h2_optimal" in kinds:  # its code paths (the start itself: in the search)
-        output_norms(h2_comfort_problem(prob.parameter_set), K)
+        output_norms(h2_comfort_problem(quarter_car_set(prob)), K)
         import cvxpy  # (the start's LMI: ~0.2 CPU s an import, once, not per worker)
 
         # cvxpy's first solve in a process sets up its machinery (~0.1 CPU s): paid here

@@ -110,8 +110,44 @@ def _gen_passive(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> None
     )
 
 
+def quarter_car_set(problem: DesignProblem) -> Any:
+    """The thesis parameter set of ``problem`` on the problem's own plant: the set's name
+    when the plant is the set's bundled model, else the set (its alpha, Kp and bump) with
+    the problem's plant as its model, so that the thesis law, the H2 problem and the H2
+    starts are derived for the car that is searched, not for the bundled one.
+
+    Examples
+    --------
+    >>> from bondpbc.search.problem import load_problem
+    >>> quarter_car_set(load_problem("quarter_car_comfort"))
+    'appendix'
+    """
+    from dataclasses import replace as _replace
+
+    from bondpbc.bondgraph.library import resolve
+    from bondpbc.cases.suspension import PARAMETER_SETS
+
+    ps = PARAMETER_SETS[problem.parameter_set]
+    own = resolve(problem.plant).resolve()
+    if own == resolve(ps.model).resolve():
+        return problem.parameter_set
+    return _replace(ps, model=str(own))
+
+
+def thesis_spec_name(parameter_set: str) -> str:
+    """The bundled thesis spec of a parameter set.
+
+    Examples
+    --------
+    >>> thesis_spec_name("table51")
+    'quarter_car_table51_thesis'
+    """
+    return "quarter_car_thesis" if parameter_set == "appendix" else "quarter_car_table51_thesis"
+
+
 def thesis_family(problem: DesignProblem) -> EngineFamily:
-    """The thesis's law (5.10) for the problem's parameter set, alpha and Kp free.
+    """The thesis's law (5.10) for the problem's parameter set, alpha and Kp free, on the
+    problem's plant (:func:`quarter_car_set`).
 
     Examples
     --------
@@ -119,17 +155,25 @@ def thesis_family(problem: DesignProblem) -> EngineFamily:
     >>> thesis_family(load_problem("quarter_car_comfort")).param_names
     ('alpha', 'Kp')
     """
-    return _thesis_family_of(problem.parameter_set)
+    which = quarter_car_set(problem)
+    if isinstance(which, str):  # the bundled car (one cache key whoever asks)
+        return _thesis_family_of(problem.parameter_set)
+    return _thesis_family_of(problem.parameter_set, which.model)
 
 
 @lru_cache(maxsize=4)
-def _thesis_family_of(parameter_set: str) -> EngineFamily:
-    """The thesis spec's design: one derivation for both parameter sets (the same graph)."""
+def _thesis_family_of(parameter_set: str, plant: str | None = None) -> EngineFamily:
+    """The thesis spec's design: one derivation for both parameter sets (the same graph);
+    ``plant``: the spec on that plant instead of its bundled one."""
+    from dataclasses import replace as _replace
+
     from bondpbc.designs import load_spec
     from bondpbc.search.structures import design_family
 
-    name = "quarter_car_thesis" if parameter_set == "appendix" else "quarter_car_table51_thesis"
-    return design_family(load_spec(name), ("alpha", "Kp"), "thesis", "law (5.10)")
+    spec = load_spec(thesis_spec_name(parameter_set))
+    if plant is not None:
+        spec = _replace(spec, plant=plant)
+    return design_family(spec, ("alpha", "Kp"), "thesis", "law (5.10)")
 
 
 def _gen_thesis(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> None:
@@ -198,7 +242,7 @@ def h2_bounds_gain(problem: DesignProblem) -> np.ndarray:
     """
     lim = {c.metric: c.limit for c in problem.constraints if c.bound == "max"}
     return _h2_bounds_gain(
-        problem.parameter_set,
+        quarter_car_set(problem),
         lim.get("peak_control", 1e9),
         lim.get("rms_tyre_load_fraction", 1e9),
         lim.get("peak_travel", 1e9),
@@ -206,7 +250,7 @@ def h2_bounds_gain(problem: DesignProblem) -> np.ndarray:
 
 
 @lru_cache(maxsize=8)
-def _h2_bounds_gain(which: str, vc_max: float, tyre: float, travel: float) -> np.ndarray:
+def _h2_bounds_gain(which: Any, vc_max: float, tyre: float, travel: float) -> np.ndarray:
     from bondpbc.cases.suspension_baselines import SuspensionLimits
     from bondpbc.cases.suspension_baselines import h2_optimal as h2_opt
 
@@ -253,8 +297,7 @@ def _gen_h2_optimal(r: _Runner, g: GeneratorSpec, rng: np.random.Generator) -> N
     """
     from bondpbc.cases.suspension_baselines import h2_comfort_problem
 
-    which = r.problem.parameter_set
-    pr = h2_comfort_problem(which)
+    pr = h2_comfort_problem(quarter_car_set(r.problem))
     fam = StateFeedbackFamily(r.lp, "h2_optimal")
     K_c = h2_bounds_gain(r.problem)
     r.run(_Batch(fam, K_c, "h2_optimal-H2-bounds"), "h2_optimal", "H2-optimal, limits as H2 bounds")

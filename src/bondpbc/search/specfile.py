@@ -173,13 +173,13 @@ def _edits_spec(c: Candidate, problem: DesignProblem) -> str:
 
 def _thesis_spec(c: Candidate, problem: DesignProblem) -> str:
     from bondpbc.bondgraph.library import model_path
+    from bondpbc.search.generators import quarter_car_set, thesis_spec_name
 
-    name = (
-        "quarter_car_thesis"
-        if problem.parameter_set == "appendix"
-        else "quarter_car_table51_thesis"
-    )
+    name = thesis_spec_name(problem.parameter_set)
     text = model_path(name).read_text(encoding="utf-8")
+    which = quarter_car_set(problem)
+    if not isinstance(which, str):  # the searched car, not the bundled one
+        text = re.sub(r'(?m)^plant = ".*"$', f"plant = {_q(which.model)}", text, count=1)
     head, sep, tail = text.partition("[design.params]")
     nxt = re.search(r"(?m)^\[", tail)
     table, after = (tail[: nxt.start()], tail[nxt.start() :]) if nxt else (tail, "")

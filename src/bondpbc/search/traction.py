@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from bondpbc.errors import ParameterError
 from bondpbc.search.problem import DesignProblem
 from bondpbc.search.result import Candidate, SearchResult
 
@@ -61,8 +62,15 @@ def run_traction(problem: DesignProblem) -> SearchResult:
     >>> callable(run_traction)
     True
     """
+    from bondpbc.bondgraph.library import resolve
     from bondpbc.cases.traction_robust import robust_traction
 
+    if resolve(problem.plant).resolve() != resolve("lugre_wheel").resolve():
+        raise ParameterError(
+            f"problem {problem.name!r}: plant = {problem.plant!r}; the traction search "
+            "(friction_draws scenarios) runs on the bundled lugre_wheel (the thesis's "
+            'vehicle data, bondpbc.cases.traction): give plant = "lugre_wheel"'
+        )
     t0 = time.perf_counter()
     sc = problem.scenarios[0]
     gen = problem.generators[0].options if problem.generators else {}
