@@ -83,3 +83,12 @@ def test_a_traction_problem_on_another_plant_is_refused(tmp_path: Path) -> None:
     p = replace(load_problem("traction_robust"), plant=str(wheel))
     with pytest.raises(ParameterError, match=r"runs on the bundled lugre_wheel"):
         run_search(p, progress=False)
+
+
+@pytest.mark.parametrize("plant", ["mass_spring", "coupled_masses"])
+def test_a_plant_that_is_not_a_quarter_car_is_refused_by_name(plant: str) -> None:
+    """Before: a bare numpy broadcasting error (InternalError) deep in the search."""
+    p = load_problem("quarter_car_comfort")
+    small = replace(p, plant=plant, scenarios=p.scenarios[:1] + p.scenarios[-1:])
+    with pytest.raises(ParameterError, match=rf"plant '{plant}' is not a quarter car .* states"):
+        run_search(small, progress=False)

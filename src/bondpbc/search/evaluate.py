@@ -38,6 +38,7 @@ import math
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -53,6 +54,31 @@ __all__ = ["METRICS", "Evaluator", "raw_column", "scenario_input"]
 GRAVITY = 9.81
 #: a chunk longer than any scenario: a batch's run bounds nothing before a block's end
 _WHOLE = 2**62
+
+
+#: what the quarter-car evaluator reads of a plant: its states in this order, its
+#: control and disturbance inputs and the parameters of its metrics
+QUARTER_CAR_STATES = ("p_s", "p_us", "q_s", "q_t")
+QUARTER_CAR_PARAMS = ("M", "m", "k", "kt")
+
+
+def _check_quarter_car(plant: str, lp: Any) -> None:
+    """ParameterError unless ``lp`` is a quarter car the evaluator can run (else its
+    arrays would not fit the kernels, a bare broadcasting error deep in the search)."""
+    from bondpbc.errors import ParameterError
+
+    missing = [k for k in QUARTER_CAR_PARAMS if k not in lp.params]
+    has_road = bool(lp.ph.indices("disturbance"))
+    if tuple(lp.state_names) != QUARTER_CAR_STATES or lp.control != "Vc" or missing or not has_road:
+        raise ParameterError(
+            f"plant {plant!r} is not a quarter car the search can evaluate: it has states "
+            f"{list(lp.state_names)}, control {lp.control!r}"
+            + (f", no parameters {missing}" if missing else "")
+            + ("" if has_road else ", no disturbance input")
+            + f"; the quarter-car search needs states {list(QUARTER_CAR_STATES)} (in this "
+            f"order), the control Vc, the road input as a disturbance and the parameters "
+            f"{list(QUARTER_CAR_PARAMS)} (as the bundled quarter_car model)"
+        )
 
 
 @dataclass(frozen=True)
@@ -114,6 +140,7 @@ class Evaluator:
         from bondpbc.search.families import linear_plant
 
         lp = linear_plant(plant)
+        _check_quarter_car(plant, lp)
         return cls.from_arrays(lp.A, lp.Bu, lp.Bv, lp.params, scenarios, dt, saturation)
 
     @classmethod
