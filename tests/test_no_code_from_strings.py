@@ -303,3 +303,17 @@ def test_text_inside_sets_dict_keys_and_numpy_arrays_is_refused() -> None:
             as_sympy(v)
     assert list(as_sympy(np.array([1.0, 2.0]))) == [1.0, 2.0]
     assert as_sympy({1: 2}) == {sp.Integer(1): sp.Integer(2)}
+
+
+def test_string_like_and_unconvertible_objects_are_typed_errors() -> None:
+    """A UserString is text in all but type (refused as text); an object sympy cannot
+    convert was a bare SympifyError; both are ExpressionErrors now."""
+    from collections import UserString
+
+    from bondpbc.errors import ExpressionError
+    from bondpbc.expr import as_sympy
+
+    with pytest.raises(ExpressionError, match="is text"):
+        as_sympy([UserString("__import__('os').getcwd()")])
+    with pytest.raises(ExpressionError, match="is a object, not a number"):
+        as_sympy(object())

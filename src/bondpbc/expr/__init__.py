@@ -43,6 +43,7 @@ bondpbc.errors.ExpressionError: attribute access ('.') is not allowed (column 2 
 
 from __future__ import annotations
 
+from collections import UserString
 from typing import Any
 
 import sympy as sp
@@ -87,7 +88,13 @@ def as_sympy(value: Any, what: str = "value") -> Any:
 bondpbc.expr.parse(text, symbols) first
     """
     refuse_text(value, list(value) if isinstance(value, dict) else (), what=what)
-    return sp.sympify(value)
+    try:
+        return sp.sympify(value)
+    except (sp.SympifyError, TypeError, ValueError) as exc:  # an object sympy cannot take
+        raise ExpressionError(
+            f"{what} is a {type(value).__name__}, not a number, sympy object or matrix of "
+            f"them ({exc})"
+        ) from None
 
 
 def _numpy_kind(value: Any) -> str:
@@ -130,7 +137,7 @@ bondpbc.expr.parse(text, symbols) first
     todo = list(values)
     while todo:
         value = todo.pop()
-        if isinstance(value, str | bytes):
+        if isinstance(value, str | bytes | UserString):
             shown = str(value) if len(value) <= 60 else str(value[:57]) + "..."
             raise ExpressionError(
                 f"{what} is text ({shown!r}): parse it with bondpbc.expr.parse(text, symbols) first"
