@@ -71,13 +71,15 @@ def long_run(young: int = 10_000) -> Iterator[None]:
     >>> gc.get_threshold() == before, gc.get_freeze_count()
     (True, 0)
     """
-    frozen = gc.get_freeze_count() > 0  # walks the frozen objects: asked once
+    from bondpbc._fork import freeze_heap, heap_frozen, unfreeze_heap
+
+    frozen = heap_frozen()  # walks the frozen objects: asked once
     old = gc.get_threshold()
-    gc.freeze()
+    freeze_heap()
     gc.set_threshold(young, *old[1:])
     try:
         yield
     finally:
         gc.set_threshold(*old)
         if not frozen:
-            gc.unfreeze()
+            unfreeze_heap()

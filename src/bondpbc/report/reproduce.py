@@ -174,10 +174,11 @@ def _compute(
     """Every number of the report and its figures (written into ``work``).
 
     Independent work runs side by side in forked workers, queued as soon as what it
-    needs exists: on a first run the compilations (:mod:`bondpbc.report.schedule`, one
-    task per group of compiled code, before anything else); the design engine (the specs of one
-    plant structure in one task, at once: it needs nothing built here,
-    :mod:`bondpbc.report.design_groups`); the ISO 8608 roads (after the closed
+    needs exists: the design engine first (the specs of one plant structure in one task,
+    from this process before it imports the rest of the run: it needs nothing built here,
+    :mod:`bondpbc.report.design_groups`); on a first run the compilations
+    (:mod:`bondpbc.report.schedule`, one task per group of compiled code, ahead of the
+    designs still waiting); the ISO 8608 roads (after the closed
     loops); the design searches (after their structures are derived, ahead of the
     queue: the longest work); the bump figures (after the bumps, ahead of the searches).
     This process runs the bumps, cross-check, traction and its figure meanwhile, and waits

@@ -23,8 +23,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
+from functools import partial
 from types import MappingProxyType
 from typing import Any
+
+from bondpbc.search.restarts import RULE_FIELDS, rule_problem
 
 __all__ = ["OPTIONS", "option_problems"]
 
@@ -97,15 +100,11 @@ _LOCAL = (
     "none",
 )
 
-#: the stopping rule of the Nelder-Mead runs (``search.restarts.RestartRule``)
+#: the stopping rule of the Nelder-Mead runs: ``search.restarts.RestartRule``'s own checks
+#: (``iterations`` is the rule's too)
 _RULE: dict[str, Check] = {
     "stopping": _choice("restarts", "scipy"),
-    "step": _number(0.0, strict=True),
-    "xtol": _number(0.0, strict=False),
-    "ftol": _number(0.0, strict=False),
-    "improvement": _number(0.0, strict=False),
-    "leg_iterations": _integer(2),
-    "evaluations": _integer(1),
+    **{key: partial(rule_problem, key) for key in RULE_FIELDS},
 }
 
 #: generator kind -> option -> its check (every option a generator reads)
@@ -128,7 +127,7 @@ OPTIONS: Mapping[str, Mapping[str, Check]] = MappingProxyType(
                 "travel_max": _span(True),
             }
         ),
-        "h2_optimal": MappingProxyType({"iterations": _integer(2), **_RULE}),
+        "h2_optimal": MappingProxyType(_RULE),
         "edits": MappingProxyType(
             {
                 "max_edits": _integer(1),
@@ -145,7 +144,6 @@ OPTIONS: Mapping[str, Mapping[str, Check]] = MappingProxyType(
                 "chunk": _integer(1),
                 "optimiser": _choice(*_LOCAL, case=False),
                 "restarts": _integer(0),
-                "iterations": _integer(2),
                 **_RULE,
             }
         ),

@@ -86,16 +86,11 @@ def _minimise(
         reason = "tolerance" if out.converged else "iteration cap"
         r.record_optimiser(g.kind, start, how, out.nit, out.nfev, out.fun, reason, ())
         return np.asarray(out.x), float(out.fun)
-    if how != "restarts":
-        raise ParameterError(
-            f"generator '{g.kind}': stopping = {how!r}; give 'restarts' or 'scipy'"
-        )
+    # "restarts": the options were checked when the GeneratorSpec was built
+    # (bondpbc.search.generator_options, RestartRule's own checks)
     given = {k: g.option(k, None) for k in _RULE_OPTIONS}
     kw: dict[str, Any] = {k: v for k, v in given.items() if v is not None}
-    try:
-        rule = RestartRule(iterations=iterations, **kw)
-    except (TypeError, ValueError, ParameterError) as exc:
-        raise ParameterError(f"generator '{g.kind}': {exc}") from None
+    rule = RestartRule(iterations=iterations, **kw)
     res: RestartedResult = restarted_nelder_mead(cost, z0, rule)
     legs = tuple((leg.nit, leg.nfev, leg.fun, leg.reason) for leg in res.legs)
     r.record_optimiser(g.kind, start, how, res.nit, res.nfev, res.fun, res.reason, legs)

@@ -30,13 +30,21 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from bondpbc.errors import ParameterError
 from bondpbc.search.neldermead import nelder_mead
 
-__all__ = ["Leg", "RestartRule", "RestartedResult", "restarted_nelder_mead"]
+__all__ = [
+    "RULE_FIELDS",
+    "Leg",
+    "RestartRule",
+    "RestartedResult",
+    "restarted_nelder_mead",
+    "rule_problem",
+]
 
 
 @dataclass(frozen=True)
@@ -85,19 +93,36 @@ class RestartRule:
     evaluations: int | None = None
 
     def __post_init__(self) -> None:
-        for key in ("step", "xtol", "ftol", "improvement"):
+        for key in RULE_FIELDS:
             v = getattr(self, key)
-            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-                raise ParameterError(f"restart rule: {key} = {v!r}; give a number >= 0")
-        if not self.step > 0:
-            raise ParameterError(f"restart rule: step = {self.step!r}; give a number > 0")
-        for key in ("leg_iterations", "iterations", "evaluations"):
-            v = getattr(self, key)
-            if key == "evaluations" and v is None:
-                continue
-            least = 1 if key == "evaluations" else 2
-            if isinstance(v, bool) or not isinstance(v, int) or v < least:
-                raise ParameterError(f"restart rule: {key} = {v!r}; give an integer >= {least}")
+            want = rule_problem(key, v)
+            if want:
+                raise ParameterError(f"restart rule: {key} = {v!r}; {want}")
+
+
+#: the fields of :class:`RestartRule`, in the order they are checked
+RULE_FIELDS = ("step", "xtol", "ftol", "improvement", "leg_iterations", "iterations", "evaluations")
+
+
+def rule_problem(key: str, value: Any) -> str:
+    """What to give instead of ``value`` for the :class:`RestartRule` field ``key`` (""
+    when it is fine): the one check of the rule, also the problem files' (generator
+    options of the same names, :mod:`bondpbc.search.generator_options`).
+
+    Examples
+    --------
+    >>> rule_problem("step", 0.0), rule_problem("leg_iterations", 1), rule_problem("ftol", 0)
+    ('give a number > 0', 'give an integer >= 2', '')
+    """
+    if key in ("step", "xtol", "ftol", "improvement"):
+        real = isinstance(value, int | float) and not isinstance(value, bool)
+        ok = real and math.isfinite(value) and (value > 0 if key == "step" else value >= 0)
+        return "" if ok else ("give a number > 0" if key == "step" else "give a number >= 0")
+    if key == "evaluations" and value is None:
+        return ""
+    least = 1 if key == "evaluations" else 2
+    whole = isinstance(value, int) and not isinstance(value, bool)
+    return "" if whole and value >= least else f"give an integer >= {least}"
 
 
 @dataclass(frozen=True)
