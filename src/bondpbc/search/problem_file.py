@@ -275,33 +275,24 @@ def read_problem(source: str | Path) -> DesignProblem:
             src.key_line("parameter_set", "problem"),
             "parameter_set",
         )
+    objectives = tuple(_objectives(src, doc.get("objectives"), groups))
+    constraints = tuple(_constraints(src, doc.get("constraints"), groups))
+    generators = tuple(_generators(src, doc.get("generators")))
+    dt = _num(src, head.get("dt", 0.0025), "dt", ("problem",))
     try:
-        return _problem(src, path, head, doc, plant, scen, groups, pset)
-    except FieldError as exc:  # a value only the problem's own checks refuse
+        return DesignProblem(
+            name=str(head.get("name", path.stem)),
+            plant=plant,
+            scenarios=tuple(scen),
+            objectives=objectives,
+            constraints=constraints,
+            generators=generators,
+            dt=dt,
+            seed=head.get("seed", 0),
+            parameter_set=pset,
+            top=head.get("top", 5),
+            description=str(head.get("description", "")),
+            source=str(path),
+        )
+    except FieldError as exc:  # a [problem] value only the problem's own checks refuse
         raise src.error(str(exc), src.key_line(exc.key, "problem"), exc.key) from None
-
-
-def _problem(
-    src: _Source,
-    path: Path,
-    head: dict[str, Any],
-    doc: dict[str, Any],
-    plant: str,
-    scen: list[Scenario],
-    groups: tuple[str, ...],
-    pset: str,
-) -> DesignProblem:
-    return DesignProblem(
-        name=str(head.get("name", path.stem)),
-        plant=plant,
-        scenarios=tuple(scen),
-        objectives=tuple(_objectives(src, doc.get("objectives"), groups)),
-        constraints=tuple(_constraints(src, doc.get("constraints"), groups)),
-        generators=tuple(_generators(src, doc.get("generators"))),
-        dt=_num(src, head.get("dt", 0.0025), "dt", ("problem",)),
-        seed=head.get("seed", 0),
-        parameter_set=pset,
-        top=head.get("top", 5),
-        description=str(head.get("description", "")),
-        source=str(path),
-    )
